@@ -1,0 +1,62 @@
+"""Benchmark: real-time factor of raw `mj_step` vs the full uavctl stack, in one process.
+
+The full stack is the default scenario machinery at 1 kHz physics: all sensors and interference, the
+AHRS, the altitude EKF (plus the complementary and raw estimators it is compared with), ADRC attitude,
+the height cascade, the mixer and logging. Prints min and median over repeats and their ratio.
+
+    python tools/bench.py [--scenario scenarios/paper_fig5_jamming_hold.yaml] [--repeats 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+
+import mujoco
+
+from uavctl.flight import Flight
+from uavctl.plant import Plant
+from uavctl.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def raw_rtf(model_path: str, sim_s: float) -> float:
+    plant = Plant(model_path)
+    n = round(sim_s * plant.physics_hz)
+    m, d = plant.model, plant.data
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d)
+    return sim_s / (time.perf_counter() - t0)
+
+
+def stack_rtf(scenario: Path, controller: str) -> float:
+    scn = load_scenario(scenario)
+    flight = Flight(scn, controller, None, None)
+    t0 = time.perf_counter()
+    log = flight.run()
+    wall = time.perf_counter() - t0
+    return log.t_s[-1] / wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "paper_fig5_jamming_hold.yaml")
+    ap.add_argument("--controller", default="adrc")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    scn = load_scenario(args.scenario)
+    raw = [raw_rtf(scn.vehicle.model, 10.0) for _ in range(args.repeats)]
+    full = [stack_rtf(args.scenario, args.controller) for _ in range(args.repeats)]
+    print(f"scenario {scn.name} ({scn.duration_s:g} s simulated), controller {args.controller}, "
+          f"physics {scn.rates_hz.physics} Hz, {args.repeats} repeats")
+    print(f"raw mj_step   real-time factor: min {min(raw):7.1f}x  median {statistics.median(raw):7.1f}x")
+    print(f"full stack    real-time factor: min {min(full):7.1f}x  median {statistics.median(full):7.1f}x")
+    print(f"ratio full/raw (median): {statistics.median(full) / statistics.median(raw):.3f}")
+
+
+if __name__ == "__main__":
+    main()

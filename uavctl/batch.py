@@ -1,0 +1,719 @@
+"""`uavctl batch`: scenarios x controllers x estimators x seeds x parameter overrides over an Executor.
+
+One code path for a laptop and a cluster: runs are submitted to any `concurrent.futures.Executor` (a local
+`ProcessPoolExecutor` by default, `dask.distributed.Client(address).get_executor()` with --scheduler).
+Every run writes its own directory `<out>/<run id>/` through `runner.run_to_dir`; the batch keeps
+`summary.parquet` and `summary.csv` (one row per finished run) up to date as runs finish, atomically.
+
+- Everything is validated before the first run starts: the sweep file, every scenario with every
+  override set, every vehicle model.
+- A run that raises or exceeds its timeout becomes a row with its error; the batch goes on.
+- Resume: a run whose `result.json` exists and matches (scenario hash with overrides, controller,
+  estimator, seed, recording) is not flown again; anything else is redone. Result files are written
+  atomically, so a killed batch loses at most the runs that were in the air.
+- Ctrl-C: pending runs are cancelled, the runs already flying finish (a second Ctrl-C abandons them),
+  the summary of what finished is written, exit code 130.
+With a remote cluster the output directory must be on a filesystem the workers share with the driver.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Literal, Protocol, TextIO
+
+import pyarrow as pa
+import pyarrow.csv as pa_csv
+import pyarrow.parquet as pq
+import yaml
+from pydantic import Field, ValidationError
+
+from uavctl.atomic import atomic_path, write_json, write_text
+from uavctl.config import Strict
+from uavctl.runner import run_to_dir
+from uavctl.scenario import ATTITUDE_CONTROLLERS, ESTIMATORS, Scenario, ScenarioError, load_scenario
+
+RunFn = Callable[..., dict[str, Any]]  # signature of runner.run_to_dir
+SUMMARY_PARQUET = "summary.parquet"
+SUMMARY_CSV = "summary.csv"
+MANIFEST = "batch.json"
+ERROR_FILE = "error.txt"
+MAX_ERROR_LINES = 20  # validation errors shown before "... and N more"
+
+
+class SweepError(ScenarioError):
+    """A sweep file (or the scenarios it names) that cannot be used; names the file and the key path."""
+
+
+class RunTimeout(Exception):
+    """Raised inside a run that exceeded its time limit."""
+
+
+# --- the sweep file ---------------------------------------------------------------------------------
+
+
+class SweepSpec(Strict):
+    """A batch sweep: what to fly, how many times, with which parameter overrides.
+
+    scenarios: scenario files, relative to the sweep file (at least one).
+    controllers: attitude controllers (adrc | ladrc | pid); empty: each scenario's own.
+    estimators: altitude estimators (ekf | complementary | raw | truth); empty: each scenario's own.
+    seeds: a count n >= 1 (the scenario's seed, +1, ..., +n-1; at most 10000) or an explicit list of
+      seeds >= 0. `uavctl batch --seeds N` replaces it with a count.
+    overrides: key path -> value applied to every run (`duration_s: 3.0`, `controller.pid.roll.kp: 5`).
+    grid: key path -> list of values (at least one); every combination is flown.
+    cases: a list of override sets (key path -> value), each flown, crossed with the grid.
+      Grid and case values replace `overrides` for the same key path.
+    recording: write a Rerun recording per run (`--no-recording` turns it off).
+    run_timeout_s: wall-clock seconds before a run is abandoned as a failure, > 0; null: no limit.
+    """
+
+    name: str = ""
+    description: str = ""
+    scenarios: Annotated[list[str], Field(min_length=1)]
+    controllers: list[Literal[ATTITUDE_CONTROLLERS]] = Field(default_factory=list)
+    estimators: list[Literal[ESTIMATORS]] = Field(default_factory=list)
+    seeds: Annotated[int, Field(ge=1, le=10000)] | list[Annotated[int, Field(ge=0)]] = 1
+    overrides: dict[str, Any] = Field(default_factory=dict)
+    grid: dict[str, Annotated[list[Any], Field(min_length=1)]] = Field(default_factory=dict)
+    cases: list[dict[str, Any]] = Field(default_factory=list)
+    recording: bool = True
+    run_timeout_s: Annotated[float, Field(gt=0.0)] | None = None
+
+
+def _loc_path(loc: tuple, raw: Any) -> str:
+    """`grid.duration_s[1]` from pydantic's loc, dropping the union-member tags it inserts ("int", ...)."""
+    out, node = "", raw
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+            node = node[part] if isinstance(node, list) and part < len(node) else None
+        elif isinstance(node, dict) and part in node:
+            out += f".{part}" if out else str(part)
+            node = node[part]
+        elif not out or isinstance(node, dict):  # a key that is missing or unknown
+            out += f".{part}" if out else str(part)
+            node = None
+    return out
+
+
+def _format_sweep_error(source: Path, exc: ValidationError, raw: dict) -> str:
+    lines = []
+    for err in exc.errors():
+        path = _loc_path(tuple(err["loc"]), raw) or "(top level)"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = f"unknown key; allowed keys: {', '.join(SweepSpec.model_fields)}"
+        elif "input" in err and err["type"] != "missing":
+            msg = f"{msg} (got {err['input']!r})"
+        lines.append(f"{source}: {path}: {msg}")
+    return "\n".join(dict.fromkeys(lines))
+
+
+def _read_yaml(path: Path) -> Any:
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise SweepError(f"{path}: cannot read the file ({exc.strerror})") from None
+    except yaml.YAMLError as exc:
+        raise SweepError(f"{path}: not valid YAML: {exc}") from None
+
+
+def is_sweep_file(path: str | Path) -> bool:
+    """True if the YAML file is a sweep (a mapping with a `scenarios` key) rather than a scenario."""
+    data = _read_yaml(Path(path))
+    return isinstance(data, dict) and "scenarios" in data
+
+
+def load_sweep(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep file; errors name the file and the key path."""
+    p = Path(path)
+    data = _read_yaml(p)
+    if not isinstance(data, dict):
+        raise SweepError(f"{p}: the top level must be a mapping of keys, got {type(data).__name__}")
+    try:
+        return SweepSpec.model_validate(data)
+    except ValidationError as exc:
+        raise SweepError(_format_sweep_error(p, exc, data)) from None
+
+
+# --- expansion into runs ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One flight of the batch, validated: its id (also its directory under the batch), what and how."""
+
+    run_id: str
+    scenario_file: str
+    scenario: Scenario
+    controller: str
+    estimator: str
+    seed: int
+    params: dict[str, Any] = field(default_factory=dict)  # the overrides that vary across the sweep
+    recording: bool = True
+    timeout_s: float | None = None
+
+
+def params_hash(params: dict[str, Any]) -> str:
+    """A short stable hash of an override set (the suffix of a run id)."""
+    text = json.dumps(params, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()[:8]
+
+
+def run_id(scenario: str, controller: str, estimator: str, seed: int, params: dict[str, Any]) -> str:
+    """`<scenario>/<controller>-<estimator>-s<seed>[-<override hash>]`."""
+    rid = f"{scenario}/{controller}-{estimator}-s{seed}"
+    return f"{rid}-{params_hash(params)}" if params else rid
+
+
+def _param_sets(spec: SweepSpec) -> list[dict[str, Any]]:
+    """Every case crossed with every grid combination (a sweep without either has one empty set)."""
+    keys = list(spec.grid)
+    combos = [dict(zip(keys, values, strict=True)) for values in itertools.product(*spec.grid.values())]
+    return [{**case, **combo} for case in (spec.cases or [{}]) for combo in combos]
+
+
+def _seeds(scn: Scenario, seeds: int | list[int]) -> list[int]:
+    return list(seeds) if isinstance(seeds, list) else [scn.seed + i for i in range(seeds)]
+
+
+def expand_sweep(
+    path: str | Path, seeds: int | None = None, recording: bool = True, run_timeout_s: float | None = None
+) -> list[RunSpec]:
+    """The runs of a sweep file, every scenario loaded (with its overrides) and validated.
+
+    `seeds`, when given, replaces the file's seeds with a count; `recording=False` turns recordings off;
+    `run_timeout_s` replaces the file's timeout. Raises SweepError listing every problem found.
+    """
+    p = Path(path)
+    spec = load_sweep(p)
+    problems: dict[tuple[int, str], list[dict[str, Any]]] = {}  # (scenario index, error) -> override sets
+    runs: list[RunSpec] = []
+    for i, rel in enumerate(spec.scenarios):
+        scn_path = p.parent / rel
+        for params in _param_sets(spec):
+            try:
+                scn = load_scenario(scn_path, {**spec.overrides, **params})
+            except ScenarioError as exc:
+                for line in str(exc).splitlines():
+                    problems.setdefault((i, line), []).append(params)
+                continue
+            for controller in spec.controllers or [scn.controller.attitude]:
+                for estimator in spec.estimators or [scn.estimator.kind]:
+                    for seed in _seeds(scn, spec.seeds if seeds is None else seeds):
+                        runs.append(RunSpec(
+                            run_id(scn.name, controller, estimator, seed, params), str(scn_path), scn,
+                            controller, estimator, seed, params, recording and spec.recording,
+                            run_timeout_s if run_timeout_s is not None else spec.run_timeout_s,
+                        ))
+    errors = []
+    for (i, line), sets in problems.items():
+        where = f"scenarios[{i}]" + (f" with {_label(sets[0])}" if sets[0] else "")
+        also = f" (and {len(sets) - 1} more override sets)" if len(sets) > 1 else ""
+        errors.append(f"{p}: {where}{also}: {line}")
+    _raise_if(errors)
+    return runs
+
+
+def expand_scenario(
+    path: str | Path, seeds: int | None = None, recording: bool = True, run_timeout_s: float | None = None
+) -> list[RunSpec]:
+    """The runs of one scenario file: its own controller and estimator, `seeds` seeds from its seed."""
+    scn = load_scenario(path)
+    c, e = scn.controller.attitude, scn.estimator.kind
+    return [
+        RunSpec(run_id(scn.name, c, e, s, {}), str(path), scn, c, e, s, {}, recording, run_timeout_s)
+        for s in _seeds(scn, seeds or 1)
+    ]
+
+
+def plan_runs(
+    paths: Sequence[str | Path],
+    seeds: int | None = None,
+    recording: bool = True,
+    run_timeout_s: float | None = None,
+) -> list[RunSpec]:
+    """All runs of the given sweep and/or scenario files, validated, with unique run ids."""
+    runs: list[RunSpec] = []
+    errors: list[str] = []
+    for path in paths:
+        expand = expand_sweep if is_sweep_file(path) else expand_scenario
+        try:
+            runs.extend(expand(path, seeds, recording, run_timeout_s))
+        except ScenarioError as exc:
+            errors.extend(str(exc).splitlines())
+    seen: dict[str, str] = {}
+    for r in runs:
+        if r.run_id in seen:
+            errors.append(f"{r.scenario_file}: run {r.run_id} also comes from {seen[r.run_id]} "
+                          "(two scenarios with the same name, or a repeated override set)")
+        seen.setdefault(r.run_id, r.scenario_file)
+    _raise_if(errors)
+    if not runs:
+        raise SweepError("no runs to do")
+    return runs
+
+
+def _label(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={json.dumps(v, default=str)}" for k, v in params.items())
+
+
+def _raise_if(errors: list[str]) -> None:
+    errors = list(dict.fromkeys(errors))
+    if errors:
+        more = len(errors) - MAX_ERROR_LINES
+        shown = errors[:MAX_ERROR_LINES] + ([f"... and {more} more"] if more > 0 else [])
+        raise SweepError("\n".join(shown))
+
+
+# --- one run, inside a worker ---------------------------------------------------------------------
+
+
+@contextmanager
+def _deadline(timeout_s: float | None) -> Iterator[None]:
+    """Raise RunTimeout in this thread once `timeout_s` has passed.
+
+    Works in any thread (a process-pool worker's main thread or a Dask worker's task thread) by
+    asynchronously raising the exception in the running thread; it is delivered between two Python
+    bytecodes, so a flight stuck inside one long C call is stopped when that call returns.
+    """
+    if timeout_s is None:
+        yield
+        return
+    tid = threading.get_ident()
+    lock = threading.Lock()
+    state = {"done": False}
+
+    def fire() -> None:
+        with lock:
+            if not state["done"]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(tid), ctypes.py_object(RunTimeout))
+
+    timer = threading.Timer(timeout_s, fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        with lock:
+            state["done"] = True
+        timer.cancel()
+
+
+def execute_run(run: RunSpec, out_root: str, run_fn: RunFn, timeout_s: float | None) -> dict[str, Any]:
+    """Fly `run` into `<out_root>/<run id>` and return its status; never raises for a failed run."""
+    start = time.perf_counter()
+    status, error, tb, result = "done", "", "", None
+    try:
+        try:
+            with _deadline(timeout_s):
+                result = run_fn(
+                    run.scenario, Path(out_root) / run.run_id, run.controller, run.estimator, run.seed,
+                    recording=run.recording, scenario_file=run.scenario_file,
+                )
+        except RunTimeout:
+            status, error = "timeout", f"RunTimeout: exceeded the run timeout of {timeout_s:g} s"
+    except Exception as exc:  # a failing run is a row, not a dead batch
+        status, error, tb = "error", f"{type(exc).__name__}: {exc}", traceback.format_exc()
+    return {"status": status, "error": error, "traceback": tb, "result": result,
+            "elapsed_s": time.perf_counter() - start}
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Process-pool worker set-up: leave Ctrl-C to the driver, and exit if the driver is killed."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
+
+
+def _exit_when_orphaned(parent_pid: int) -> None:
+    # A killed driver cannot shut its pool down; without this its workers would wait for work forever.
+    while os.getppid() == parent_pid:
+        time.sleep(0.5)
+    os._exit(1)
+
+
+# --- resume ---------------------------------------------------------------------------------------
+
+
+def finished_result(run_dir: Path, run: RunSpec) -> dict[str, Any] | None:
+    """The run's result.json if it exists and was made by the same run (else None: fly it again)."""
+    try:
+        result = json.loads((run_dir / "result.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(result, dict):
+        return None
+    same = (
+        (result.get("provenance") or {}).get("scenario_sha256") == run.scenario.source_hash
+        and result.get("controller") == run.controller
+        and result.get("estimator") == run.estimator
+        and result.get("seed") == run.seed
+        and (not run.recording or bool((result.get("files") or {}).get("recording")))
+    )
+    return result if same else None
+
+
+# --- summary --------------------------------------------------------------------------------------
+
+LEAD_COLUMNS = ("run_id", "scenario", "scenario_file", "controller", "estimator", "seed", "status",
+                "outcome", "outcome_time_s", "outcome_cause", "error", "elapsed_s", "resumed", "run_dir")
+
+
+def flatten(prefix: str, node: Any, out: dict[str, Any]) -> None:
+    """Nested dicts (and lists of dicts) -> dotted columns: metrics.pitch.overshoot_pct, ...windows[0]..."""
+    if isinstance(node, dict):
+        for k, v in node.items():
+            flatten(f"{prefix}.{k}", v, out)
+    elif isinstance(node, list) and node and all(isinstance(v, dict) for v in node):
+        for i, v in enumerate(node):
+            flatten(f"{prefix}[{i}]", v, out)
+    elif isinstance(node, list | tuple):
+        out[prefix] = json.dumps(node)
+    else:
+        out[prefix] = node
+
+
+def summary_row(run: RunSpec, status: dict[str, Any], run_dir: Path, resumed: bool) -> dict[str, Any]:
+    """One summary row: the run's parameters, how it ended, and its flattened metrics."""
+    result = status.get("result") or {}
+    row: dict[str, Any] = {
+        "run_id": run.run_id, "scenario": run.scenario.name, "scenario_file": run.scenario_file,
+        "controller": run.controller, "estimator": run.estimator, "seed": run.seed,
+        "status": status["status"], "outcome": result.get("outcome"),
+        "outcome_time_s": result.get("outcome_time_s"), "outcome_cause": result.get("outcome_cause"),
+        "error": status.get("error", ""), "elapsed_s": status.get("elapsed_s"), "resumed": resumed,
+        "run_dir": str(run_dir),
+    }
+    for key, value in run.params.items():
+        flatten(f"param.{key}", value, row)
+    flatten("metrics", result.get("metrics") or {}, row)
+    return row
+
+
+def _arrow_column(values: list[Any]) -> pa.Array:
+    """A typed column: bool, int64, float64 or string (anything else as JSON text); None is null."""
+    present = [v for v in values if v is not None]
+    if present and all(isinstance(v, bool) for v in present):
+        return pa.array(values, pa.bool_())
+    if present and all(isinstance(v, int) and not isinstance(v, bool) for v in present):
+        return pa.array(values, pa.int64())
+    if present and all(isinstance(v, int | float) and not isinstance(v, bool) for v in present):
+        return pa.array([None if v is None else float(v) for v in values], pa.float64())
+    return pa.array([v if v is None or isinstance(v, str) else json.dumps(v) for v in values], pa.string())
+
+
+def summary_columns(rows: Sequence[dict[str, Any]]) -> list[str]:
+    """Lead columns, then param.* and metrics.* (sorted)."""
+    rest = sorted({k for r in rows for k in r} - set(LEAD_COLUMNS))
+    params = [k for k in rest if k.startswith("param.")]
+    return [*LEAD_COLUMNS, *params, *(k for k in rest if k not in params)]
+
+
+def write_summary(out_dir: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """summary.parquet and summary.csv, each written atomically."""
+    cols = summary_columns(rows)
+    table = pa.table({c: _arrow_column([r.get(c) for r in rows]) for c in cols})
+    with atomic_path(out_dir / SUMMARY_PARQUET) as tmp:
+        pq.write_table(table, tmp)
+    with atomic_path(out_dir / SUMMARY_CSV) as tmp:
+        pa_csv.write_csv(table, tmp)
+
+
+def read_summary(out_dir: Path) -> list[dict[str, Any]]:
+    """The rows of a batch's summary.parquet ([] if there is none)."""
+    path = Path(out_dir) / SUMMARY_PARQUET
+    return pq.read_table(path).to_pylist() if path.is_file() else []
+
+
+# --- progress -------------------------------------------------------------------------------------
+
+
+class Progress(Protocol):
+    """What the batch reports while it runs."""
+
+    def start(self, total: int, skipped: int) -> None: ...
+    def advance(self, row: dict[str, Any]) -> None: ...
+    def note(self, text: str) -> None: ...
+    def close(self) -> None: ...
+
+
+class BarProgress:
+    """A tqdm bar on `stream`: runs done, failures, ETA."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.bar: Any = None
+        self.failed = 0
+
+    def start(self, total: int, skipped: int) -> None:
+        from tqdm import tqdm
+
+        desc = f"batch ({skipped} already done)" if skipped else "batch"
+        self.bar = tqdm(total=total, desc=desc, unit="run", file=self.stream, dynamic_ncols=True)
+        self.bar.set_postfix(failed=0)
+
+    def advance(self, row: dict[str, Any]) -> None:
+        self.failed += row["status"] != "done"
+        self.bar.set_postfix(failed=self.failed, refresh=False)
+        self.bar.update(1)
+
+    def note(self, text: str) -> None:
+        self.bar.write(text, file=self.stream)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+class LineProgress:
+    """One plain line per finished run on `stream` (--quiet, logs, CI)."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.total = self.done = 0
+
+    def start(self, total: int, skipped: int) -> None:
+        self.total = total
+        self.note(f"batch: {total} runs to do" + (f", {skipped} already done" if skipped else ""))
+
+    def advance(self, row: dict[str, Any]) -> None:
+        self.done += 1
+        what = row["outcome"] if row["status"] == "done" else f"{row['status']}: {row['error']}"
+        self.note(f"[{self.done}/{self.total}] {row['run_id']} {what} ({row['elapsed_s']:.1f} s)")
+
+    def note(self, text: str) -> None:
+        self.stream.write(text + "\n")
+        self.stream.flush()
+
+    def close(self) -> None:
+        pass
+
+
+# --- the batch --------------------------------------------------------------------------------------
+
+
+@dataclass
+class BatchResult:
+    """What a batch did: one row per finished run (in plan order), and whether it was interrupted."""
+
+    rows: list[dict[str, Any]]
+    planned: int
+    skipped: int
+    interrupted: bool = False
+    abandoned: int = 0  # runs still flying when a second Ctrl-C gave up on them
+
+    @property
+    def failed(self) -> int:
+        return sum(r["status"] != "done" for r in self.rows)
+
+
+class _Summary:
+    """The batch's rows, written to disk at most every `every_s` seconds (and on `flush`)."""
+
+    def __init__(self, out_dir: Path, order: list[str], every_s: float) -> None:
+        self.out_dir, self.every_s = out_dir, every_s
+        self.rank = {rid: i for i, rid in enumerate(order)}
+        self.rows: dict[str, dict[str, Any]] = {}
+        self.last = -math.inf
+
+    def add(self, row: dict[str, Any]) -> None:
+        self.rows[row["run_id"]] = row
+        if time.monotonic() - self.last >= self.every_s:
+            self.flush()
+
+    def ordered(self) -> list[dict[str, Any]]:
+        return sorted(self.rows.values(), key=lambda r: self.rank[r["run_id"]])
+
+    def flush(self) -> None:
+        write_summary(self.out_dir, self.ordered())
+        self.last = time.monotonic()
+
+
+def _prepare(run_dir: Path) -> None:
+    """Remove what a previous, unfinished or different attempt left that could be mistaken for a result."""
+    for name in ("result.json", ERROR_FILE):
+        (run_dir / name).unlink(missing_ok=True)
+
+
+def run_batch(
+    runs: Sequence[RunSpec],
+    out_dir: str | Path,
+    executor: Executor,
+    *,
+    run_fn: RunFn = run_to_dir,
+    max_in_flight: int = 4,
+    progress: Progress | None = None,
+    summary_every_s: float = 1.0,
+) -> BatchResult:
+    """Fly `runs` on `executor` into `out_dir`, skipping those already finished there.
+
+    At most `max_in_flight` runs are submitted at a time (a little more than the executor's workers),
+    so that Ctrl-C has little to cancel and the summary follows the runs. `run_fn` has the signature of
+    `runner.run_to_dir` and must be picklable (a module-level function) for process and Dask executors.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = _Summary(out, [r.run_id for r in runs], summary_every_s)
+    todo: list[RunSpec] = []
+    for run in runs:
+        prior = finished_result(out / run.run_id, run)
+        if prior is None:
+            todo.append(run)
+        else:
+            summary.rows[run.run_id] = summary_row(run, {"status": "done", "result": prior}, out / run.run_id,
+                                                   resumed=True)
+    write_json(out / MANIFEST, {
+        "runs": [{"run_id": r.run_id, "scenario": r.scenario.name, "scenario_file": r.scenario_file,
+                  "controller": r.controller, "estimator": r.estimator, "seed": r.seed,
+                  "params": r.params} for r in runs],
+    })
+    summary.flush()
+    progress = progress or LineProgress(sys.stderr)
+    progress.start(len(todo), len(runs) - len(todo))
+    outcome = BatchResult([], len(runs), len(runs) - len(todo))
+    in_flight: dict[Future, RunSpec] = {}
+
+    def finish(fut: Future, run: RunSpec) -> None:
+        try:
+            status = fut.result()
+        except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
+            status = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
+                      "traceback": "".join(traceback.format_exception(exc))}
+        record(run, status)
+
+    def record(run: RunSpec, status: dict[str, Any]) -> None:
+        row = summary_row(run, status, out / run.run_id, resumed=False)
+        if status.get("traceback"):
+            (out / run.run_id).mkdir(parents=True, exist_ok=True)
+            write_text(out / run.run_id / ERROR_FILE, status["traceback"])
+        summary.add(row)
+        progress.advance(row)
+
+    queue = iter(todo)
+    try:
+        try:
+            for run in queue:
+                while len(in_flight) >= max_in_flight:
+                    done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        finish(fut, in_flight.pop(fut))
+                _prepare(out / run.run_id)
+                try:
+                    fut = executor.submit(execute_run, run, str(out), run_fn, run.timeout_s)
+                except Exception as exc:  # a broken pool refuses work: the run fails, the others get a try
+                    record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
+                    continue
+                in_flight[fut] = run
+            while in_flight:
+                done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    finish(fut, in_flight.pop(fut))
+        except KeyboardInterrupt:
+            outcome.interrupted = True
+            for fut in list(in_flight):
+                if fut.cancel():
+                    del in_flight[fut]
+            if in_flight:
+                progress.note(f"interrupted: waiting for {len(in_flight)} runs in the air "
+                              "(Ctrl-C again to abandon them)")
+            try:
+                while in_flight:
+                    done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
+                    for fut in done:
+                        run = in_flight.pop(fut)
+                        if not fut.cancelled():
+                            finish(fut, run)
+            except KeyboardInterrupt:
+                outcome.abandoned = len(in_flight)
+    finally:
+        summary.flush()
+        progress.close()
+    outcome.rows = summary.ordered()
+    return outcome
+
+
+# --- the command --------------------------------------------------------------------------------------
+
+
+def check_models(runs: Sequence[RunSpec]) -> None:
+    """Every distinct vehicle model compiles (raises plant.ModelError naming the scenario file)."""
+    from uavctl.plant import ModelError, load_model
+
+    for model, scenario_file in {r.scenario.vehicle.model: r.scenario_file for r in runs}.items():
+        try:
+            load_model(model)
+        except ModelError as exc:
+            raise ModelError(f"{scenario_file}: vehicle.model: {exc}") from None
+
+
+@contextmanager
+def open_executor(scheduler: str | None, workers: int | None, runs: int) -> Iterator[tuple[Executor, int]]:
+    """(executor, slots): a local process pool, or a Dask cluster's executor when `scheduler` is given."""
+    if scheduler:
+        from distributed import Client
+
+        with Client(scheduler, timeout="10s") as client:
+            slots = workers or max(1, sum(client.nthreads().values()))
+            yield client.get_executor(pure=False), 2 * slots
+        return
+    n = max(1, min(workers or len(os.sched_getaffinity(0)), runs))
+    pool = ProcessPoolExecutor(max_workers=n, initializer=_worker_init, initargs=(os.getpid(),))
+    try:
+        yield pool, n + 1
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop_local_workers() -> None:
+    """Terminate this process's pool workers (after a second Ctrl-C abandoned their runs)."""
+    for child in multiprocessing.active_children():
+        child.terminate()
+
+
+def main_batch(args: argparse.Namespace) -> int:
+    """The `uavctl batch` command: 0 all runs finished, 1 some failed, 130 interrupted (2: bad input)."""
+    from uavctl.cli import UsageError
+
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be at least 1")
+    if args.seeds is not None and args.seeds < 1:
+        raise UsageError(f"--seeds {args.seeds}: must be at least 1")
+    if args.run_timeout is not None and not args.run_timeout > 0:
+        raise UsageError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
+    runs = plan_runs(args.spec, seeds=args.seeds, recording=not args.no_recording,
+                     run_timeout_s=args.run_timeout)
+    check_models(runs)
+    out = Path(args.out)
+    progress: Progress = LineProgress(sys.stderr) if args.quiet else BarProgress(sys.stderr)
+    try:
+        with open_executor(args.scheduler, args.workers, len(runs)) as (executor, slots):
+            result = run_batch(runs, out, executor, max_in_flight=slots, progress=progress)
+            if result.abandoned and not args.scheduler:
+                _stop_local_workers()
+    except OSError as exc:  # the Dask scheduler cannot be reached
+        raise UsageError(f"--scheduler {args.scheduler}: {exc}") from None
+    outcomes = [r["outcome"] for r in result.rows if r["status"] == "done"]
+    counts = ", ".join(f"{outcomes.count(o)} {o}" for o in dict.fromkeys(outcomes))
+    print(f"{len(result.rows)}/{result.planned} runs finished ({result.skipped} from before): "
+          f"{counts or 'none flown'}; {result.failed} failed")
+    print(f"wrote {out / SUMMARY_PARQUET} and {out / SUMMARY_CSV}")
+    if result.interrupted:
+        return 130
+    return 1 if result.failed else 0

@@ -1,0 +1,232 @@
+"""The `uavctl` command line: run, compare, check, view, replay, batch, report, demo.
+
+Exit codes: 0 for a completed command (a crashed flight is a completed run), 2 for bad input (a message
+naming the file and the field, no traceback), 1 for anything else that went wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from uavctl.plant import ModelError
+from uavctl.scenario import ATTITUDE_CONTROLLERS, ESTIMATORS, ScenarioError, load_scenario
+
+SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+PAPER_SCENARIOS = (
+    "paper_fig5_jamming_hold.yaml",
+    "paper_fig7_ekf_vs_complementary.yaml",
+    "paper_fig8_pitch_step.yaml",
+)
+
+
+class UsageError(ValueError):
+    """Bad command-line input (exit code 2)."""
+
+
+def _csv(allowed: Sequence[str]):
+    def parse(text: str) -> list[str]:
+        items = [x.strip() for x in text.split(",") if x.strip()]
+        bad = [x for x in items if x not in allowed]
+        if bad or not items:
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed values are {', '.join(allowed)}")
+        return items
+
+    return parse
+
+
+def _default_run_dir(root: Path, name: str, controller: str, estimator: str, seed: int) -> Path:
+    return root / f"{name}-{controller}-{estimator}-s{seed}"
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from uavctl.report_table import format_run
+    from uavctl.runner import run_to_dir
+
+    scn = load_scenario(args.scenario)
+    controller = args.controller or scn.controller.attitude
+    estimator = args.estimator or scn.estimator.kind
+    seed = scn.seed if args.seed is None else args.seed
+    out = (
+        Path(args.out) if args.out else _default_run_dir(Path("runs"), scn.name, controller, estimator, seed)
+    )
+    result = run_to_dir(
+        scn,
+        out,
+        controller,
+        estimator,
+        seed,
+        recording=not args.no_recording,
+        live=args.live,
+        scenario_file=str(args.scenario),
+    )
+    print(format_run(result))
+    print(f"wrote {out}/result.json, flight.npz" + ("" if args.no_recording else ", flight.rrd"))
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from uavctl.compare import compare
+
+    scn = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("runs") / f"compare-{scn.name}"
+    table = compare(
+        scn, Path(args.scenario), args.controllers, args.estimators, args.seeds, out, workers=args.workers
+    )
+    print(table)
+    print(f"wrote {out}/compare.csv and compare.json")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    failed = 0
+    for path in args.scenarios:
+        try:
+            scn = load_scenario(path)
+        except ScenarioError as exc:
+            print(exc, file=sys.stderr)
+            failed += 1
+            continue
+        try:
+            from uavctl.plant import load_model
+
+            load_model(scn.vehicle.model)
+        except ModelError as exc:
+            print(f"{path}: vehicle.model: {exc}", file=sys.stderr)
+            failed += 1
+            continue
+        print(f"{path}: ok ({scn.name}, {scn.duration_s:g} s, {len(scn.interference)} interference events)")
+    return 2 if failed else 0
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from uavctl.recording import view
+
+    target = Path(args.target)
+    if not target.exists():
+        raise UsageError(f"{target}: no such run directory or .rrd file")
+    return view(target, web=args.web)
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from uavctl.replay import ReplayError, format_table, run_replay
+
+    log = Path(args.log)
+    if not log.is_file():
+        raise UsageError(f"{log}: no such log file")
+    try:
+        result = run_replay(log, Path(args.out) if args.out else None)
+    except ReplayError as exc:
+        raise UsageError(str(exc)) from None
+    print(format_table(result))
+    return 0
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from uavctl.batch import main_batch
+
+    return main_batch(args)
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from uavctl.report import build_report
+
+    out = build_report(Path(args.dir))
+    print(f"wrote {out}")
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from uavctl.compare import compare
+
+    out_root = Path(args.out)
+    for name in PAPER_SCENARIOS:
+        path = SCENARIOS_DIR / name
+        scn = load_scenario(path)
+        estimators = ["ekf", "complementary", "raw"] if "fig5" in name or "fig7" in name else ["ekf"]
+        print(f"\n== {scn.name}: {scn.description.strip().splitlines()[0] if scn.description else ''}")
+        print(
+            compare(
+                scn, path, ["pid", "adrc"], estimators, args.seeds, out_root / scn.name, workers=args.workers
+            )
+        )
+    print(f"\nRuns are in {out_root}/; open one with `uavctl view {out_root}/<scenario>/<run>`.")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="uavctl", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="fly one scenario and write its run directory")
+    r.add_argument("scenario", help="scenario YAML file")
+    r.add_argument("--controller", choices=ATTITUDE_CONTROLLERS)
+    r.add_argument("--estimator", choices=ESTIMATORS)
+    r.add_argument("--seed", type=int)
+    r.add_argument("--out", help="run directory (default runs/<scenario>-<controller>-<estimator>-s<seed>)")
+    r.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
+    r.add_argument("--live", action="store_true", help="stream the flight to a Rerun viewer as it runs")
+    r.set_defaults(func=cmd_run)
+
+    c = sub.add_parser("compare", help="fly a scenario with several controllers/estimators over seeds")
+    c.add_argument("scenario")
+    c.add_argument("--controllers", type=_csv(ATTITUDE_CONTROLLERS), default=["pid", "adrc"])
+    c.add_argument("--estimators", type=_csv(ESTIMATORS), default=None, help="default: the scenario's")
+    c.add_argument("--seeds", type=int, default=3, help="number of seeds (scenario seed, +1, ...)")
+    c.add_argument("--workers", type=int, default=1)
+    c.add_argument("--out")
+    c.set_defaults(func=cmd_compare)
+
+    k = sub.add_parser("check", help="validate scenario files")
+    k.add_argument("scenarios", nargs="+")
+    k.set_defaults(func=cmd_check)
+
+    v = sub.add_parser("view", help="open a run (or .rrd) in the Rerun viewer")
+    v.add_argument("target")
+    v.add_argument("--web", action="store_true", help="serve the web viewer on 127.0.0.1")
+    v.set_defaults(func=cmd_view)
+
+    rp = sub.add_parser("replay", help="run the altitude estimators on a real PX4 ULog")
+    rp.add_argument("log")
+    rp.add_argument("--out")
+    rp.set_defaults(func=cmd_replay)
+
+    b = sub.add_parser("batch", help="run a sweep (scenarios x controllers x seeds x overrides)")
+    b.add_argument("spec", nargs="+", help="a sweep YAML, or scenario files")
+    b.add_argument("--workers", type=int, default=None)
+    b.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler")
+    b.add_argument("--out", default="runs/batch")
+    b.add_argument("--seeds", type=int, default=None)
+    b.add_argument("--run-timeout", type=float, default=None, help="seconds per run before it is abandoned")
+    b.add_argument("--no-recording", action="store_true")
+    b.add_argument("--quiet", action="store_true")
+    b.set_defaults(func=cmd_batch)
+
+    rep = sub.add_parser("report", help="figures and tables from a finished batch or compare directory")
+    rep.add_argument("dir")
+    rep.set_defaults(func=cmd_report)
+
+    d = sub.add_parser("demo", help="fly the paper's scenarios with PID and ADRC and print the comparison")
+    d.add_argument("--out", default="runs/demo")
+    d.add_argument("--seeds", type=int, default=2)
+    d.add_argument("--workers", type=int, default=2)
+    d.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (ScenarioError, ModelError, UsageError) as exc:
+        print(f"uavctl: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("uavctl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,376 @@
+"""Active disturbance rejection control: Han's nonlinear ADRC (paper eq. 13-15) and Gao's linear ADRC.
+
+Per axis the plant is taken as ÿ = f + b0·u, with y the measured angle, u the torque and f the
+"total disturbance" (unmodelled dynamics, coupling, external torques) that the extended state
+observer (ESO) estimates as z3 and the control law cancels. All updates are explicit Euler steps of
+the continuous equations at the control period h, each computed from the old state values.
+
+Scalar `math` only: an axis runs at 500 Hz and three axes must stay within a few microseconds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uavctl.control.gains import AdrcAxisGains, AdrcGains, LinearAdrcAxisGains, LinearAdrcGains
+from uavctl.messages import AttitudeEstimate
+from uavctl.rotations import wrap_pi
+
+
+def _sign(x: float) -> float:
+    """sign(x) with sign(0) = 0, as eq. 14 needs (math.copysign would give ±1 at 0)."""
+    return (x > 0.0) - (x < 0.0)
+
+
+def fsg(x: float, d: float) -> float:
+    """fsg(x, d) = (sign(x + d) − sign(x − d)) / 2 (eq. 14): 1 inside (−d, d), 1/2 at ±d, 0 outside."""
+    return (_sign(x + d) - _sign(x - d)) * 0.5
+
+
+def fhan(x1: float, x2: float, r: float, h: float) -> float:
+    """Han's time-optimal control synthesis function fhan(x1, x2, r, h) (eq. 14).
+
+    x1 is the position error (v1 − v), x2 the velocity, r the acceleration bound, h the filter
+    factor. Eq. 14 with d = r·h², λ0 = h·x2, y = x1 + λ0, evaluated in closed form (3× faster):
+    λ = (λ0 + y)·fsg(y, d) + λ2·(1 − fsg(y, d)) is λ0 + y for |y| < d, λ2 for |y| > d and their
+    mean at |y| = d; fhan = −r·(λ/d)·fsg(λ, d) − r·sign(λ)·(1 − fsg(λ, d)) is −r·λ/d for |λ| ≤ d
+    (at |λ| = d both terms give −r·sign(λ)/2) and −r·sign(λ) outside. Note fsg(λ, d), not
+    fsg(y, d), in the last line: the latter is a common bug.
+    """
+    d = r * h * h
+    a0 = h * x2
+    y = x1 + a0
+    ay = abs(y)
+    if ay < d:
+        a = a0 + y
+    else:
+        # λ2 = λ0 + sign(y)·(λ1 − d)/2 with λ1 = √(d·(d + 8|y|)) >= d.
+        a2 = a0 + math.copysign((math.sqrt(d * (d + 8.0 * ay)) - d) * 0.5, y)
+        a = a2 if ay > d else 0.5 * (a0 + y + a2)
+    if abs(a) <= d:
+        return -r * a / d
+    return -math.copysign(r, a)
+
+
+def fal(e: float, alpha: float, delta: float) -> float:
+    """fal(e, α, δ) = |e|^α·sign(e) for |e| > δ, e / δ^(1−α) inside (eq. 15); odd, continuous at δ."""
+    if abs(e) > delta:
+        return math.copysign(abs(e) ** alpha, e)
+    return e / delta ** (1.0 - alpha)
+
+
+class TrackingDifferentiator:
+    """Han's TD: v1 follows the input v as fast as the acceleration bound r0 allows; v2 = dv1/dt.
+
+    v1 += h·v2; v2 += h·fhan(v1 − v, v2, r0, h0), both from the old values (eq. 13, first lines).
+    A step of size A is reached in 2·√(A/r0) without overshoot, with peak rate √(A·r0).
+    """
+
+    __slots__ = ("h", "h0", "r0", "v1", "v2")
+
+    def __init__(self, r0: float, h0: float, h: float) -> None:
+        self.r0 = r0
+        self.h0 = h0
+        self.h = h
+        self.v1 = 0.0
+        self.v2 = 0.0
+
+    def reset(self, v1: float = 0.0, v2: float = 0.0) -> None:
+        """Start from the value v1 moving at rate v2."""
+        self.v1 = v1
+        self.v2 = v2
+
+    def update(self, v: float) -> tuple[float, float]:
+        """One step towards the input v; returns (v1, v2)."""
+        v1, v2 = self.v1, self.v2
+        self.v1 = v1 + self.h * v2
+        self.v2 = v2 + self.h * fhan(v1 - v, v2, self.r0, self.h0)
+        return self.v1, self.v2
+
+
+class NonlinearEso:
+    """Han's third-order nonlinear ESO for ÿ = f + b0·u (eq. 13 with the errata of DESIGN section 12).
+
+    e = z1 − y; z1 += h(z2 − β01·e); z2 += h(z3 − β02·fal(e, 0.5, δ) + b0·u);
+    z3 += h(−β03·fal(e, 0.25, δ)). The paper prints "ż1 = z − β11·e" and fal(e, a1/a2, δ) with
+    tunable exponents; we follow Han's ESO (z2 in the first line, the exponents 0.5 and 0.25).
+    z1 estimates y, z2 its rate, z3 the total disturbance f.
+    """
+
+    __slots__ = ("b0", "beta01", "beta02", "beta03", "delta", "h", "z1", "z2", "z3")
+
+    def __init__(
+        self, beta01: float, beta02: float, beta03: float, b0: float, delta: float, h: float
+    ) -> None:
+        self.beta01 = beta01
+        self.beta02 = beta02
+        self.beta03 = beta03
+        self.b0 = b0
+        self.delta = delta
+        self.h = h
+        self.z1 = self.z2 = self.z3 = 0.0
+
+    def reset(self, z1: float = 0.0, z2: float = 0.0, z3: float = 0.0) -> None:
+        """Set the estimates of y, ẏ and f."""
+        self.z1, self.z2, self.z3 = z1, z2, z3
+
+    def update(self, y: float, u: float) -> tuple[float, float, float]:
+        """Correct with the measurement y and propagate with the applied input u; returns (z1, z2, z3)."""
+        z1, z2, z3, h, d = self.z1, self.z2, self.z3, self.h, self.delta
+        e = z1 - y
+        self.z1 = z1 + h * (z2 - self.beta01 * e)
+        self.z2 = z2 + h * (z3 - self.beta02 * fal(e, 0.5, d) + self.b0 * u)
+        self.z3 = z3 - h * self.beta03 * fal(e, 0.25, d)
+        return self.z1, self.z2, self.z3
+
+
+class LinearEso:
+    """Gao's linear ESO: the nonlinear one with fal replaced by e, gains 3ωo, 3ωo², ωo³ (poles at −ωo)."""
+
+    __slots__ = ("b0", "beta1", "beta2", "beta3", "h", "z1", "z2", "z3")
+
+    def __init__(self, omega_o: float, b0: float, h: float) -> None:
+        if omega_o * h > 0.5:
+            # Forward Euler of the ESO loses its poles' damping as ωo·h grows; beyond ~0.5 the
+            # discrete observer rings and soon diverges.
+            raise ValueError(f"omega_o·h = {omega_o * h:.3f} > 0.5: observer too fast for the step {h} s")
+        self.beta1 = 3.0 * omega_o
+        self.beta2 = 3.0 * omega_o * omega_o
+        self.beta3 = omega_o**3
+        self.b0 = b0
+        self.h = h
+        self.z1 = self.z2 = self.z3 = 0.0
+
+    def reset(self, z1: float = 0.0, z2: float = 0.0, z3: float = 0.0) -> None:
+        """Set the estimates of y, ẏ and f."""
+        self.z1, self.z2, self.z3 = z1, z2, z3
+
+    def update(self, y: float, u: float) -> tuple[float, float, float]:
+        """Correct with the measurement y and propagate with the applied input u; returns (z1, z2, z3)."""
+        z1, z2, z3, h = self.z1, self.z2, self.z3, self.h
+        e = z1 - y
+        self.z1 = z1 + h * (z2 - self.beta1 * e)
+        self.z2 = z2 + h * (z3 - self.beta2 * e + self.b0 * u)
+        self.z3 = z3 - h * self.beta3 * e
+        return self.z1, self.z2, self.z3
+
+
+def han_eso_betas(h: float) -> tuple[float, float, float]:
+    """Han's ESO gains for the step h: β01 = 1/h, β02 = 1/(1.6·h^1.5), β03 = 1/(8.6·h^2.2).
+
+    Near zero error they act like a linear ESO of bandwidth ≈ 150-170 rad/s at h = 2 ms, δ = 0.01.
+    """
+    return 1.0 / h, 1.0 / (1.6 * h**1.5), 1.0 / (8.6 * h**2.2)
+
+
+def eso_betas_for_bandwidth(omega_o: float, delta: float) -> tuple[float, float, float]:
+    """Nonlinear-ESO gains whose linear zone (|e| <= δ) is Gao's linear ESO of bandwidth ωo.
+
+    Inside the zone fal(e, 0.5, δ) = e/δ^0.5 and fal(e, 0.25, δ) = e/δ^0.75, so β01 = 3ωo,
+    β02 = 3ωo²·δ^0.5, β03 = ωo³·δ^0.75 put all three observer poles at −ωo for small errors.
+    """
+    return 3.0 * omega_o, 3.0 * omega_o**2 * delta**0.5, omega_o**3 * delta**0.75
+
+
+class _AxisBase:
+    """Shared plumbing of one ADRC axis: first-call start, setpoint rate limit, wrap, output limit,
+    and the torque the ESO is told was applied.
+
+    The ESO input is the limited command passed through the actuator's first-order lag (time
+    constant actuator_tau; 0 passes the command as eq. 13 does): over one step the lag moves the
+    torque from ũ towards u as ũ' = u + (ũ − u)·e^(−h/τ), and the ESO gets its mean over the step,
+    u + (ũ − u)·(τ/h)(1 − e^(−h/τ)).
+
+    On a wrapped (yaw) axis the setpoint and measurement are unwrapped next to the internal states
+    (x → s + wrap(x − s)), so the TD and ESO work on a continuous angle; all angle states are moved
+    by 2π together whenever the observer's angle leaves (−π, π].
+    """
+
+    eso: NonlinearEso | LinearEso
+    td: TrackingDifferentiator | None = None
+
+    def __init__(
+        self, h: float, b0: float, u_max: float, rate_limit: float, actuator_tau: float, wrap: bool
+    ) -> None:
+        if not (h > 0.0 and b0 > 0.0 and u_max > 0.0 and rate_limit > 0.0 and actuator_tau >= 0.0):
+            raise ValueError("h, b0, u_max and rate_limit must be positive, actuator_tau not negative")
+        self.h = h
+        self.b0 = b0
+        self.u_max = u_max
+        self.step_max = rate_limit * h
+        self.wrap = wrap
+        self.lag_keep = math.exp(-h / actuator_tau) if actuator_tau > 0.0 else 0.0
+        self.lag_mean = actuator_tau / h * (1.0 - self.lag_keep)
+        self.started = False
+        self.sp = 0.0  # rad, rate-limited setpoint
+        self.u = 0.0  # N·m, last limited command
+        self.u_act = 0.0  # N·m, modelled torque acting now
+
+    def reset(self) -> None:
+        """Forget all state; the next update starts from its measurement."""
+        self.started = False
+        self.u = self.u_act = 0.0
+
+    def applied(self, u: float) -> None:
+        """Replace the last command by what was actually commanded (e.g. after the mixer's saturation)."""
+        self.u = u
+
+    def _observe(self, y: float) -> tuple[float, float, float]:
+        """Start on the first call, unwrap y on a wrapped axis, and update the ESO; returns z."""
+        eso, td = self.eso, self.td
+        if not self.started:
+            self.started = True
+            self.sp = y
+            eso.reset(y)
+            if td is not None:
+                td.reset(y)
+        if self.wrap:
+            y = eso.z1 + wrap_pi(y - eso.z1)
+            if eso.z1 > math.pi or eso.z1 <= -math.pi:
+                shift = eso.z1 - wrap_pi(eso.z1)
+                eso.z1 -= shift
+                self.sp -= shift
+                y -= shift
+                if td is not None:
+                    td.v1 -= shift
+        u, du = self.u, self.u_act - self.u
+        self.u_act = u + du * self.lag_keep
+        return eso.update(y, u + du * self.lag_mean)
+
+    def _limit_setpoint(self, sp: float) -> float:
+        d = sp - self.sp
+        if self.wrap:
+            d = wrap_pi(d)
+        m = self.step_max
+        self.sp += m if d > m else (-m if d < -m else d)
+        return self.sp
+
+    def _clamp(self, u: float) -> float:
+        m = self.u_max
+        u = m if u > m else (-m if u < -m else u)
+        self.u = u
+        return u
+
+
+class AdrcAxis(_AxisBase):
+    """One channel of Han's ADRC (eq. 13): TD on the setpoint, nonlinear ESO on the angle, NLSEF.
+
+    u0 = k1·fal(e1, α1, δ) + k2·fal(e2, α2, δ) with e1 = v1 − z1, e2 = v2 − z2, and
+    u = (u0 − z3)/b0. Eq. 13 writes u = u0 − z3/b0; dividing u0 by b0 as well (Han's and Gao's
+    form) makes k1, k2 angular-acceleration gains, so one gain set fits axes of different inertia
+    as the paper's "same parameters on all channels" intends. It equals eq. 13 with k_i → k_i/b0.
+    The ESO is fed the output after the torque limit, so saturation is not mistaken for disturbance.
+    """
+
+    def __init__(
+        self,
+        gains: AdrcAxisGains,
+        h: float,
+        b0: float,
+        u_max: float,
+        rate_limit: float,
+        actuator_tau: float = 0.0,
+        wrap: bool = False,
+    ) -> None:
+        super().__init__(h, b0, u_max, rate_limit, actuator_tau, wrap)
+        betas = han_eso_betas(h)
+        b01 = gains.beta01 if gains.beta01 is not None else betas[0]
+        b02 = gains.beta02 if gains.beta02 is not None else betas[1]
+        b03 = gains.beta03 if gains.beta03 is not None else betas[2]
+        h0 = gains.h0_s if gains.h0_s is not None else h
+        self.td = TrackingDifferentiator(gains.r0, h0, h)
+        self.eso = NonlinearEso(b01, b02, b03, b0, gains.eso_delta, h)
+        self.k1, self.k2 = gains.k1, gains.k2
+        self.alpha1, self.alpha2, self.delta = gains.alpha1, gains.alpha2, gains.delta
+
+    def update(self, setpoint: float, y: float) -> float:
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
+        z1, z2, z3 = self._observe(y)
+        v1, v2 = self.td.update(self._limit_setpoint(setpoint))
+        d = self.delta
+        u0 = self.k1 * fal(v1 - z1, self.alpha1, d) + self.k2 * fal(v2 - z2, self.alpha2, d)
+        return self._clamp((u0 - z3) / self.b0)
+
+
+class LinearAdrcAxis(_AxisBase):
+    """One channel of Gao's linear ADRC: u = (kp·(r − z1) − kd·z2 − z3)/b0, kp = ωc², kd = 2ωc.
+
+    With b0 equal to the plant's b and a fast observer the loop is (s + ωc)²: no overshoot and a
+    2% settling time of about 5.8/ωc. r is the rate-limited setpoint.
+    """
+
+    def __init__(
+        self,
+        gains: LinearAdrcAxisGains,
+        h: float,
+        b0: float,
+        u_max: float,
+        rate_limit: float,
+        actuator_tau: float = 0.0,
+        wrap: bool = False,
+    ) -> None:
+        super().__init__(h, b0, u_max, rate_limit, actuator_tau, wrap)
+        self.eso = LinearEso(gains.omega_o, b0, h)
+        self.kp = gains.omega_c**2
+        self.kd = 2.0 * gains.omega_c
+
+    def update(self, setpoint: float, y: float) -> float:
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
+        z1, z2, z3 = self._observe(y)
+        r = self._limit_setpoint(setpoint)
+        return self._clamp((self.kp * (r - z1) - self.kd * z2 - z3) / self.b0)
+
+
+class _AttitudeBase:
+    """Three independent channels (roll, pitch, yaw) on the estimated Euler angles (eq. 10-12: the
+    virtual control splits the attitude loop into three channels; coupling is left to the ESO).
+    b0 = b0_scale / I per axis; the yaw axis wraps its angle errors to (−π, π]."""
+
+    axis_class: type[AdrcAxis] | type[LinearAdrcAxis]
+
+    def __init__(self, gains: AdrcGains | LinearAdrcGains, dt_s: float, inertia_b: np.ndarray) -> None:
+        inertia = np.asarray(inertia_b, dtype=float).tolist()
+        if len(inertia) != 3 or min(inertia) <= 0.0:
+            raise ValueError(f"inertia_b must be three positive moments of inertia, got {inertia}")
+        axes = []
+        for i in range(3):
+            g = gains.for_axis(i)
+            u_max, rate = (
+                (gains.torque_max_rp_nm, gains.rate_limit_rp_rps)
+                if i < 2
+                else (gains.torque_max_yaw_nm, gains.rate_limit_yaw_rps)
+            )
+            b0 = g.b0_scale / inertia[i]
+            axes.append(self.axis_class(g, dt_s, b0, u_max, rate, gains.actuator_tau_s, wrap=i == 2))
+        self.axes = tuple(axes)
+
+    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
+        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
+        s0, s1, s2 = setpoint_rad.tolist()
+        y0, y1, y2 = att.euler_rad.tolist()
+        a0, a1, a2 = self.axes
+        return np.array((a0.update(s0, y0), a1.update(s1, y1), a2.update(s2, y2)))
+
+    def applied(self, torque_b: np.ndarray) -> None:
+        """Tell the observers the torque the mixer actually commanded, if it had to saturate further."""
+        for axis, u in zip(self.axes, torque_b.tolist(), strict=True):
+            axis.applied(u)
+
+    def reset(self) -> None:
+        """Forget all state; the next update starts from its measurement."""
+        for axis in self.axes:
+            axis.reset()
+
+
+class AdrcAttitude(_AttitudeBase):
+    """Han's ADRC on roll, pitch and yaw (AdrcGains)."""
+
+    axis_class = AdrcAxis
+
+
+class LinearAdrcAttitude(_AttitudeBase):
+    """Gao's linear ADRC on roll, pitch and yaw (LinearAdrcGains)."""
+
+    axis_class = LinearAdrcAxis

@@ -1,0 +1,68 @@
+"""Control allocation: collective thrust + body torques -> four rotor thrusts, with prioritised saturation.
+
+The allocation matrix B maps rotor thrusts T (N) to the wrench w = [F, τx, τy, τz] = B·T. It is built from
+the model's rotor sites and actuator gears: rotor i pushes gear[:3]·T_i at its site p_i (about the CoM),
+so its torque is p_i × gear[:3]·T_i + gear[3:]·T_i (the last term is the yaw reaction torque). Nothing is
+typed in by hand, so a "+" and an "X" airframe mix alike.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def allocation_matrix(rotor_pos_b: np.ndarray, rotor_gear: np.ndarray) -> np.ndarray:
+    """B (4x4): rows collective (N), roll, pitch, yaw torque (N·m); columns rotors."""
+    cols = []
+    for p, g in zip(rotor_pos_b, rotor_gear, strict=True):
+        force = g[:3]
+        torque = np.cross(p, force) + g[3:]
+        cols.append([force[2], *torque])
+    return np.array(cols).T
+
+
+class Mixer:
+    """Turns (collective, torque) into rotor thrusts in [0, max_thrust].
+
+    On saturation, roll/pitch authority is kept first, then collective thrust, then yaw (as PX4's
+    multirotor mixer): roll/pitch are scaled down only if their spread alone exceeds the thrust range;
+    the collective is shifted to fit what is left; yaw gets the remaining headroom.
+    """
+
+    def __init__(self, rotor_pos_b: np.ndarray, rotor_gear: np.ndarray, max_thrust_n: float) -> None:
+        self.B = allocation_matrix(rotor_pos_b, rotor_gear)
+        self.B_inv = np.linalg.inv(self.B)
+        self.max_thrust_n = max_thrust_n
+        n = self.B.shape[1]
+        self._rp = self.B_inv[:, 1:3]  # rotor thrusts per unit roll/pitch torque
+        self._yaw = self.B_inv[:, 3]
+        self._coll = self.B_inv[:, 0]  # per unit collective: 1/n on each rotor for symmetric frames
+        if not np.allclose(self._coll, 1.0 / n):
+            raise ValueError("the collective column of B^-1 is not uniform: rotors must share thrust equally")
+
+    @classmethod
+    def from_plant(cls, plant) -> Mixer:
+        return cls(plant.rotor_pos_b, plant.rotor_gear, plant.rotor_max_n)
+
+    def unmix(self, thrusts_n: np.ndarray) -> np.ndarray:
+        """Wrench [F, τx, τy, τz] that the rotor thrusts produce."""
+        return self.B @ thrusts_n
+
+    def mix(self, collective_n: float, torque_b: np.ndarray) -> np.ndarray:
+        """Rotor thrusts (N) for the wanted collective and torques, saturated in priority order."""
+        t_max = self.max_thrust_n
+        t_rp = self._rp @ torque_b[:2]
+        spread = t_rp.max() - t_rp.min()
+        if spread > t_max:
+            t_rp = t_rp * (t_max / spread)
+        lo, hi = -t_rp.min(), t_max - t_rp.max()
+        per_rotor = min(max(collective_n / len(t_rp), lo), hi)
+        t = t_rp + per_rotor
+        t_yaw = self._yaw * torque_b[2]
+        scale = 1.0
+        for ti, yi in zip(t, t_yaw, strict=True):
+            if yi > 0.0 and ti + yi > t_max:
+                scale = min(scale, (t_max - ti) / yi)
+            elif yi < 0.0 and ti + yi < 0.0:
+                scale = min(scale, -ti / yi)
+        return t + max(scale, 0.0) * t_yaw

@@ -1,0 +1,240 @@
+"""Attitude: a Mahony complementary AHRS on gyro, accelerometer and magnetometer, and a truth pass-through.
+
+Frames: world z up, body FLU, quaternion w-first rotating body vectors into the world, ZYX Euler.
+The AHRS integrates the bias-corrected gyro; the accelerometer's direction (the specific force at
+rest or in hover points along world up) corrects roll and pitch, the magnetometer corrects yaw
+only (its error is measured about world z, as PX4's attitude_estimator_q does, so a field with a
+vertical component or a disturbed magnetometer cannot tilt the estimate); an integral of the same
+error estimates the gyro bias (Mahony et al., 2008). Pure `math` per call: it runs at the IMU rate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from uavctl.config import Strict
+from uavctl.messages import AttitudeEstimate, ImuSample, MagSample, TrueState
+
+
+class AhrsConfig(Strict):
+    """Mahony AHRS gains and limits."""
+
+    kp_accel: Annotated[float, Field(ge=0.0, le=50.0)] = 1.0
+    """rad/s per unit error, roll/pitch correction from the accelerometer; [0, 50]."""
+    kp_mag: Annotated[float, Field(ge=0.0, le=50.0)] = 0.5
+    """rad/s per rad, yaw correction from the magnetometer; [0, 50]."""
+    ki: Annotated[float, Field(ge=0.0, le=10.0)] = 0.05
+    """rad/s^2 per unit error, gyro-bias integral gain; [0, 10]."""
+    bias_limit_rad_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
+    """rad/s, clamp of each estimated gyro-bias component; (0, 1]."""
+    accel_norm_tol: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
+    """The accelerometer corrects only while its norm is within this fraction of g; (0, 1]."""
+    gravity_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 9.81
+    """m/s^2, gravity (MuJoCo's opt.gravity); (0, 30]."""
+    dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
+    """s, step assumed for the first sample (500 Hz IMU); later steps come from the timestamps."""
+
+
+def euler_from_quat(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw) of a body -> world quaternion."""
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
+    """The body -> world quaternion (w, x, y, z) of ZYX Euler angles."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
+    )
+
+
+def rotate(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """R(q)·v: a body vector in the world."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
+        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z - w * x) * vz,
+        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
+    )
+
+
+def rotate_inv(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """R(q)ᵀ·v: a world vector in the body."""
+    w, x, y, z = q
+    return rotate((w, -x, -y, -z), v)
+
+
+def _wrap_pi(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+class Ahrs:
+    """Mahony AHRS. `update(imu, mag)` per IMU sample returns the attitude estimate."""
+
+    def __init__(
+        self,
+        magnetic_field_w: Sequence[float],
+        config: AhrsConfig | None = None,
+        initial_quat_wb: Sequence[float] | None = None,
+    ) -> None:
+        """`magnetic_field_w`: the world field the magnetometer sees rotated into the body (MuJoCo's
+        `model.opt.magnetic`; its default is (0, -0.5, 0) T, our scene's (0.21, 0, -0.42) G).
+        `initial_quat_wb`: start there; None aligns roll and pitch to the first accelerometer sample
+        and yaw to the first magnetometer sample (yaw 0 without one).
+        """
+        self.config = config or AhrsConfig()
+        mx, my, _ = (float(c) for c in magnetic_field_w)
+        if math.hypot(mx, my) <= 0.0:
+            raise ValueError("magnetic_field_w has no horizontal component: it cannot give yaw")
+        self._mag_heading_w = math.atan2(my, mx)
+        self._q = tuple(float(c) for c in initial_quat_wb) if initial_quat_wb is not None else None
+        self._bias = [0.0, 0.0, 0.0]  # integral term: minus the gyro bias, rad/s
+        self._t: float | None = None
+        self._accel_w = (0.0, 0.0, 0.0)
+
+    @property
+    def gyro_bias_rad_s(self) -> tuple[float, float, float]:
+        """The estimated gyro bias, body frame."""
+        return (-self._bias[0], -self._bias[1], -self._bias[2])
+
+    def accel_xy_w(self) -> np.ndarray:
+        """m/s^2, (2,): the world horizontal acceleration of the last sample (R·f_b, x and y)."""
+        return np.array(self._accel_w[:2])
+
+    def initial(self) -> AttitudeEstimate:
+        """The estimate before any sample: the initial attitude (level if none was given), at rest."""
+        q = self._q if self._q is not None else (1.0, 0.0, 0.0, 0.0)
+        g = self.config.gravity_mps2
+        return _estimate(0.0, q, (0.0, 0.0, 0.0), rotate_inv(q, (0.0, 0.0, g)), g, "ahrs")[0]
+
+    def _align(self, ax: float, ay: float, az: float, mag: MagSample | None) -> None:
+        """Roll and pitch from the gravity direction f_b = g·(−sinθ, sinφcosθ, cosφcosθ), yaw from mag."""
+        roll = math.atan2(ay, az)
+        pitch = math.atan2(-ax, math.hypot(ay, az))
+        yaw = 0.0
+        if mag is not None:
+            q_tilt = quat_from_euler(roll, pitch, 0.0)
+            hx, hy, _ = rotate(q_tilt, mag.field_b.tolist())
+            yaw = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
+        self._q = quat_from_euler(roll, pitch, yaw)
+
+    def update(self, imu: ImuSample, mag: MagSample | None = None) -> AttitudeEstimate:
+        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new)."""
+        cfg = self.config
+        ax, ay, az = imu.accel_b.tolist()
+        gx, gy, gz = imu.gyro_b.tolist()
+        dt = cfg.dt_s if self._t is None else imu.t_s - self._t
+        self._t = imu.t_s
+        if self._q is None:
+            self._align(ax, ay, az, mag)
+        w, x, y, z = self._q  # type: ignore[misc]
+        # World up seen in the body: the third row of R.
+        ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        # Unscaled errors: ea from the accelerometer, em from the magnetometer (body frame).
+        ea = (0.0, 0.0, 0.0)
+        em = (0.0, 0.0, 0.0)
+        g = cfg.gravity_mps2
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        if norm > 0.0 and abs(norm - g) <= cfg.accel_norm_tol * g:
+            # ea = â × û rotates the estimate so that û moves toward the measured direction â.
+            inv = 1.0 / norm
+            nx, ny, nz = ax * inv, ay * inv, az * inv
+            ea = (ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux)
+        if mag is not None:
+            # Heading error about world z (reference minus measured heading), mapped to the body as
+            # R^T·(0, 0, δ) = δ·û.
+            hx, hy, _ = rotate((w, x, y, z), mag.field_b.tolist())
+            if hx != 0.0 or hy != 0.0:
+                d = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
+                em = (d * ux, d * uy, d * uz)
+        ka, km = cfg.kp_accel, cfg.kp_mag
+        ex, ey, ez = ka * ea[0] + km * em[0], ka * ea[1] + km * em[1], ka * ea[2] + km * em[2]
+        b = self._bias
+        if cfg.ki > 0.0 and dt > 0.0:
+            lim, kk = cfg.bias_limit_rad_s, cfg.ki * dt
+            for i in range(3):
+                b[i] = min(max(b[i] + kk * (ea[i] + em[i]), -lim), lim)
+        ox, oy, oz = gx + b[0], gy + b[1], gz + b[2]
+        if dt > 0.0:
+            # Exact quaternion step for a constant rate: q ← q ⊗ (cos(|ω|dt/2), sin(|ω|dt/2)·ω/|ω|).
+            rx, ry, rz = ox + ex, oy + ey, oz + ez
+            n = math.sqrt(rx * rx + ry * ry + rz * rz)
+            half = 0.5 * n * dt
+            if n > 1e-12:
+                c, s = math.cos(half), math.sin(half) / n
+                qx, qy, qz = rx * s, ry * s, rz * s
+                w, x, y, z = (
+                    w * c - x * qx - y * qy - z * qz,
+                    w * qx + x * c + y * qz - z * qy,
+                    w * qy - x * qz + y * c + z * qx,
+                    w * qz + x * qy - y * qx + z * c,
+                )
+                inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+                w, x, y, z = w * inv, x * inv, y * inv, z * inv
+        self._q = (w, x, y, z)
+        est, self._accel_w = _estimate(imu.t_s, self._q, (ox, oy, oz), (ax, ay, az), g, "ahrs")
+        return est
+
+
+def _estimate(
+    t_s: float,
+    q: tuple[float, float, float, float],
+    omega_b: tuple[float, float, float],
+    f_b: tuple[float, float, float],
+    g: float,
+    source: str,
+) -> tuple[AttitudeEstimate, tuple[float, float, float]]:
+    """The estimate, with accel_up = (R·f_b)_z − g, and the world acceleration R·f_b − g·ẑ."""
+    fx, fy, fz = rotate(q, f_b)
+    est = AttitudeEstimate(
+        t_s=t_s,
+        quat_wb=np.array(q),
+        euler_rad=np.array(euler_from_quat(*q)),
+        omega_b=np.array(omega_b),
+        accel_up_mps2=fz - g,
+        source=source,
+    )
+    return est, (fx, fy, fz - g)
+
+
+def make_ahrs(config: AhrsConfig, magnetic_field_w: Sequence[float]) -> Ahrs:
+    """The AHRS with `config`, for a world whose magnetic field is `magnetic_field_w` (model.opt.magnetic)."""
+    return Ahrs(magnetic_field_w, config)
+
+
+class TruthAttitude:
+    """An AttitudeEstimate labelled "truth" from given true values, to isolate controller tests.
+
+    It takes the values handed to it (a `TrueState` message); it never reads the plant itself.
+    """
+
+    def __init__(self, gravity_mps2: float = 9.81) -> None:
+        self._g = gravity_mps2
+        self._accel_w = (0.0, 0.0, 0.0)
+
+    def accel_xy_w(self) -> np.ndarray:
+        """m/s^2, (2,): the world horizontal acceleration of the last state."""
+        return np.array(self._accel_w[:2])
+
+    def estimate(self, truth: TrueState) -> AttitudeEstimate:
+        """The true attitude, rates and vertical acceleration as an estimate labelled "truth"."""
+        w, x, y, z = truth.quat_wb.tolist()
+        ox, oy, oz = truth.omega_b.tolist()
+        fx, fy, fz = truth.specific_force_b.tolist()
+        est, self._accel_w = _estimate(truth.t_s, (w, x, y, z), (ox, oy, oz), (fx, fy, fz), self._g, "truth")
+        return est

@@ -1,0 +1,139 @@
+"""Third-order complementary height filter: the baseline the paper compares its EKF with.
+
+ArduPilot's old AP_InertialNav (z axis): the world vertical acceleration is integrated twice, and
+the height error e = z_ref − z feeds back through gains k1 = 3/τ, k2 = 3/τ², k3 = 1/τ³ into the
+height, the speed and an accelerometer correction, placing all three poles at s = −1/τ. The
+height reference is the same priority source the EKF uses (ultrasonic → RTK → baro → GNSS).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Annotated
+
+from pydantic import Field
+
+from uavctl.config import Strict
+from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector
+from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
+
+_ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
+
+
+class ComplementaryConfig(Strict):
+    """Complementary filter parameters."""
+
+    tau_s: Annotated[float, Field(gt=0.0, le=100.0)] = 5.0
+    """s, the filter's time constant (ArduPilot INAV_TC_Z default 5 s); (0, 100]."""
+    align_s: Annotated[float, Field(ge=0.0, le=60.0)] = 1.0
+    """s, after `reset` the vehicle is at rest this long, as for the EKF; 0 disables; [0, 60]."""
+    reference: ReferenceConfig = ReferenceConfig()
+    """Which sources count as available for the height reference."""
+
+
+class ComplementaryFilter:
+    """Altitude estimator protocol: `step(t_s, accel_up_mps2, heights)`, `reset(z0)`.
+
+    It carries no covariance: its stds are NaN.
+    """
+
+    kind = "complementary"
+    sensor_names: tuple[str, ...] = SOURCE_PRIORITY
+
+    def __init__(self, config: ComplementaryConfig | None = None) -> None:
+        self.config = cfg = config or ComplementaryConfig()
+        tau = cfg.tau_s
+        self._k1, self._k2, self._k3 = 3.0 / tau, 3.0 / tau**2, 1.0 / tau**3
+        self._ref = ReferenceSelector(cfg.reference)
+        self.reset(0.0)
+
+    def reset(self, z0: float) -> None:
+        """Start again at height z0 (m), at rest."""
+        self._pos_base = z0
+        self._pos_corr = 0.0
+        self._vel = 0.0
+        self._acc_corr = 0.0
+        self._err = 0.0
+        self._t: float | None = None
+        self._align_until: float | None = None
+        self._align_acc = [0.0, 0]  # sum, count
+        self._align_z = [0.0, 0]
+        self._ref.clear()
+        self._est = AltitudeEstimate(0.0, z0, 0.0, 0.0, math.nan, math.nan, "none", dict(_ALL_HEALTHY))
+
+    def estimate(self) -> AltitudeEstimate:
+        """The latest estimate (at z0 before the first step)."""
+        return self._est
+
+    def step(
+        self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
+    ) -> AltitudeEstimate:
+        """Integrate the acceleration to t_s, then correct with the active source's latest height."""
+        for sample in heights:
+            self._ref.note(sample)
+        source = self._ref.active(t_s)
+        new_ref = next((s for s in reversed(heights) if s.source == source), None)
+
+        if self._t is None:
+            self._align_until = t_s + self.config.align_s if self.config.align_s > 0.0 else None
+        dt = 0.0 if self._t is None else max(t_s - self._t, 0.0)
+        self._t = t_s
+        acc = accel_up_mps2 if accel_up_mps2 is not None else 0.0
+
+        if self._align_until is not None:
+            if t_s <= self._align_until:
+                self._est = self._align(t_s, accel_up_mps2, new_ref, source)
+                return self._est
+            self._end_alignment()
+
+        # AP_InertialNav::update: velocity increase from the corrected acceleration, then the
+        # trapezoidal height step.
+        dv = (acc + self._acc_corr) * dt if accel_up_mps2 is not None else self._acc_corr * dt
+        self._pos_base += (self._vel + 0.5 * dv) * dt
+        self._vel += dv
+        # The height error is refreshed when the reference delivers and held in between (as the
+        # original holds the baro error between baro samples); it is zero with no reference.
+        if source == "none":
+            self._err = 0.0
+        elif new_ref is not None:
+            self._err = new_ref.z_m - (self._pos_base + self._pos_corr)
+        e = self._err
+        self._acc_corr += e * self._k3 * dt
+        self._vel += e * self._k2 * dt
+        self._pos_corr += e * self._k1 * dt
+        self._est = AltitudeEstimate(
+            t_s=t_s,
+            z_m=self._pos_base + self._pos_corr,
+            vz_mps=self._vel,
+            az_mps2=acc + self._acc_corr,
+            z_std_m=math.nan,
+            vz_std_mps=math.nan,
+            source=source,
+            health=dict(_ALL_HEALTHY),
+        )
+        return self._est
+
+    def _align(
+        self, t_s: float, accel_up: float | None, new_ref: HeightSample | None, source: HeightSource
+    ) -> AltitudeEstimate:
+        """At-rest alignment (not in AP_InertialNav, given so the comparison with the EKF is fair):
+        average the accelerometer (its reading at rest is its bias) and the reference height."""
+        if accel_up is not None:
+            self._align_acc[0] += accel_up
+            self._align_acc[1] += 1
+        if new_ref is not None:
+            self._align_z[0] += new_ref.z_m
+            self._align_z[1] += 1
+        z = self._align_z[0] / self._align_z[1] if self._align_z[1] else self._pos_base
+        return AltitudeEstimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
+
+    def _end_alignment(self) -> None:
+        """Start the filter from the alignment averages: bias-corrected accelerometer, mean height."""
+        self._align_until = None
+        if self._align_acc[1]:
+            self._acc_corr = -self._align_acc[0] / self._align_acc[1]
+        if self._align_z[1]:
+            self._pos_base = self._align_z[0] / self._align_z[1]
+        self._pos_corr = 0.0
+        self._vel = 0.0

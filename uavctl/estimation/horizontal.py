@@ -1,0 +1,128 @@
+"""Horizontal position and velocity: one two-state Kalman filter [p, v] per world axis (x, y).
+
+Prediction with the world horizontal acceleration (the AHRS's specific force rotated to the
+world), p += v·dt + a·dt²/2, v += a·dt, with white acceleration noise of density q, whose
+discrete covariance is q·[[dt³/3, dt²/2], [dt²/2, dt]]. Updates with the GNSS/RTK horizontal
+position and the receiver's stated sigma, behind a chi-square gate (5 sigma, as PX4); a receiver
+rejected for `reset_after_s` resets the position to it (it is the only position source). Hand-written
+scalar maths: it runs at the estimator rate.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated
+
+import numpy as np
+from pydantic import Field
+
+from uavctl.config import Strict
+from uavctl.messages import GnssSample, HorizontalEstimate
+
+
+class HorizontalConfig(Strict):
+    """Horizontal filter parameters."""
+
+    accel_noise_density: Annotated[float, Field(gt=0.0, le=10.0)] = 0.3
+    """m/s^2/sqrt(Hz), white noise of the world horizontal acceleration, covering sensor noise and
+    the acceleration error of a tilt error (1 deg is 0.17 m/s^2); (0, 10]."""
+    init_pos_std_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 1.0
+    """m, 1-sigma of the position given to `reset`; (0, 1000]."""
+    init_vel_std_mps: Annotated[float, Field(gt=0.0, le=100.0)] = 0.1
+    """m/s, 1-sigma of the initial velocity (the vehicle starts at rest); (0, 100]."""
+    gate_sigma: Annotated[float, Field(gt=0.0, le=100.0)] = 5.0
+    """Innovation gate in standard deviations (PX4 EKF2_GPS_P_GATE = 5); (0, 100]."""
+    reset_after_s: Annotated[float, Field(gt=0.0, le=60.0)] = 5.0
+    """s, a receiver failing the gate this long resets the position to it; (0, 60]."""
+
+
+class HorizontalEstimator:
+    """`step(t_s, accel_xy_w, gnss)` at the estimator rate; `reset(pos_xy)`; `estimate()`."""
+
+    def __init__(
+        self, config: HorizontalConfig | None = None, pos_xy0: tuple[float, float] | np.ndarray = (0.0, 0.0)
+    ) -> None:
+        self.config = config or HorizontalConfig()
+        self._q = self.config.accel_noise_density**2
+        self._gate2 = self.config.gate_sigma**2
+        self.reset(pos_xy0)
+
+    def reset(
+        self, pos_xy: tuple[float, float] | np.ndarray, vel_xy: tuple[float, float] = (0.0, 0.0)
+    ) -> None:
+        """Start again at pos_xy (m) with velocity vel_xy (m/s)."""
+        cfg = self.config
+        px, py = (float(c) for c in pos_xy)
+        # Per axis: [p, v, Ppp, Ppv, Pvv].
+        self._ax = [px, float(vel_xy[0]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2]
+        self._ay = [py, float(vel_xy[1]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2]
+        self._t: float | None = None
+        self._fail_since: float | None = None
+        self._est = self._report(0.0)
+
+    def estimate(self) -> HorizontalEstimate:
+        """The latest estimate (at the reset position before the first step)."""
+        return self._est
+
+    def _report(self, t_s: float) -> HorizontalEstimate:
+        sx, sy = self._ax, self._ay
+        return HorizontalEstimate(
+            t_s=t_s,
+            pos_xy_m=np.array((sx[0], sy[0])),
+            vel_xy_mps=np.array((sx[1], sy[1])),
+            pos_std_m=math.sqrt(max(sx[2], sy[2])),
+        )
+
+    def _predict(self, s: list[float], a: float, dt: float) -> None:
+        p, v, ppp, ppv, pvv = s
+        q = self._q
+        s[0] = p + v * dt + 0.5 * a * dt * dt
+        s[1] = v + a * dt
+        # F P Fᵀ + Q with F = [[1, dt], [0, 1]].
+        s[2] = ppp + 2.0 * dt * ppv + dt * dt * pvv + q * dt**3 / 3.0
+        s[3] = ppv + dt * pvv + q * dt * dt / 2.0
+        s[4] = pvv + q * dt
+
+    @staticmethod
+    def _innovation(s: list[float], z: float, r: float) -> tuple[float, float]:
+        return z - s[0], s[2] + r
+
+    @staticmethod
+    def _update(s: list[float], y: float, sv: float, r: float) -> None:
+        """Scalar update with H = [1, 0], Joseph form (equal to (I − KH)P for this optimal K)."""
+        ppp, ppv, pvv = s[2], s[3], s[4]
+        k0, k1 = ppp / sv, ppv / sv
+        s[0] += k0 * y
+        s[1] += k1 * y
+        a = 1.0 - k0
+        s[2] = a * a * ppp + k0 * k0 * r
+        s[3] = a * (ppv - k1 * ppp) + k0 * k1 * r
+        s[4] = pvv - 2.0 * k1 * ppv + k1 * k1 * ppp + k1 * k1 * r
+
+    def step(self, t_s: float, accel_xy_w: np.ndarray | None, gnss: GnssSample | None) -> HorizontalEstimate:
+        """Predict to t_s with the acceleration (zero if None), then fuse the GNSS position if given."""
+        sx, sy = self._ax, self._ay
+        if self._t is not None and t_s > self._t:
+            dt = t_s - self._t
+            axw, ayw = (0.0, 0.0) if accel_xy_w is None else accel_xy_w.tolist()[:2]
+            self._predict(sx, axw, dt)
+            self._predict(sy, ayw, dt)
+        self._t = t_s
+        if gnss is not None and gnss.fix != "none":
+            r = gnss.sigma_h_m**2
+            gx, gy = gnss.pos_w.tolist()[:2]
+            yx, svx = self._innovation(sx, gx, r)
+            yy, svy = self._innovation(sy, gy, r)
+            if yx * yx <= self._gate2 * svx and yy * yy <= self._gate2 * svy:
+                self._fail_since = None
+                self._update(sx, yx, svx, r)
+                self._update(sy, yy, svy, r)
+            else:
+                if self._fail_since is None:
+                    self._fail_since = t_s
+                if t_s - self._fail_since >= self.config.reset_after_s:
+                    sx[0], sx[2], sx[3] = gx, r, 0.0
+                    sy[0], sy[2], sy[3] = gy, r, 0.0
+                    self._fail_since = None
+        self._est = self._report(t_s)
+        return self._est

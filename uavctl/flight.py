@@ -1,0 +1,312 @@
+"""The one multi-rate flight loop: plant -> sensors -> estimators -> height -> attitude -> mixer.
+
+Time is the integer physics tick k. Each stage has a period in ticks (rates must divide the physics
+rate; checked when the scenario loads) and fires in a fixed order within a tick; commands are held
+between updates (zero-order hold). The loop only visits ticks where something can happen (multiples of
+the gcd of all periods and latencies) and steps MuJoCo over the rest in one call.
+
+Only the plant, the sensors and the logging read the true state. The estimators see measurements and
+the controllers see estimates, unless the scenario asks for the labelled "truth" estimator.
+A crash (tilt, hard impact) or a divergence (NaN, runaway) ends the flight as an outcome, not an error.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from math import gcd
+
+import numpy as np
+
+from uavctl.control.attitude import make_attitude_controller
+from uavctl.control.height import HeightController
+from uavctl.control.mixer import Mixer
+from uavctl.control.position import PositionController, WaypointPlan
+from uavctl.disturbances import Disturbances
+from uavctl.estimation import heights
+from uavctl.estimation.attitude import TruthAttitude, make_ahrs
+from uavctl.estimation.horizontal import HorizontalEstimator
+from uavctl.estimation.registry import make_altitude_estimators
+from uavctl.flightlog import HEIGHT_SOURCES, FlightLog, Step, Window
+from uavctl.messages import AltitudeEstimate, HeightSample
+from uavctl.plant import CrashLimits, Plant
+from uavctl.scenario import Scenario, altitude_at, attitude_schedule
+from uavctl.sensors import SensorSuite
+
+RUNAWAY_DISTANCE_M = 1000.0  # farther than this from the start: diverged
+RUNAWAY_SPEED_MPS = 100.0
+_SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
+_FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
+
+LiveSink = Callable[[int, int], None]  # called with (first_row, end_row) of newly written log rows
+
+
+def fly(
+    scn: Scenario,
+    controller: str | None = None,
+    estimator: str | None = None,
+    seed: int | None = None,
+    live: Callable[[FlightLog], LiveSink] | None = None,
+) -> FlightLog:
+    """Fly `scn` with this attitude controller, altitude estimator and seed (default: the scenario's)."""
+    return Flight(scn, controller, estimator, seed).run(live)
+
+
+class Flight:
+    """One flight's wiring; `run()` executes it once."""
+
+    def __init__(
+        self, scn: Scenario, controller: str | None, estimator: str | None, seed: int | None
+    ) -> None:
+        self.scn = scn
+        self.controller_kind = controller or scn.controller.attitude
+        self.estimator_kind = estimator or scn.estimator.kind
+        self.seed = scn.seed if seed is None else seed
+        rates = scn.rates_hz
+        v = scn.vehicle
+        self.plant = plant = Plant(
+            v.model,
+            physics_hz=rates.physics,
+            crash=CrashLimits(math.radians(v.crash_tilt_deg), v.crash_impact_speed_mps),
+        )
+        plant.reset(np.array(v.start_pos_m), math.radians(v.start_yaw_deg), on_ground=v.start_on_ground)
+        self.sensors = SensorSuite(plant, scn.sensors, rates, scn.interference, self.seed)
+        self.disturbances = Disturbances(scn.disturbances, self.seed, rates.physics)
+        truth_att = scn.estimator.attitude == "truth" or self.estimator_kind == "truth"
+        self.ahrs = None if truth_att else make_ahrs(scn.estimator.ahrs, plant.model.opt.magnetic.copy())
+        self.truth_attitude = TruthAttitude(plant.gravity)
+        z0 = float(plant.pos_w[2])
+        self.altitude = make_altitude_estimators(
+            scn.estimator, z0
+        )  # {"ekf": ..., "complementary": ..., "raw": ...}
+        self.horizontal = HorizontalEstimator(scn.estimator.horizontal, plant.pos_w[:2])
+        self.range_to_height = heights.RangeToHeight(plant.range_offset_m)
+        c = scn.controller
+        gains = {"adrc": c.adrc, "ladrc": c.ladrc, "pid": c.pid}[self.controller_kind]
+        self.attitude_ctrl = make_attitude_controller(
+            self.controller_kind, gains, 1.0 / rates.attitude, plant.inertia_b
+        )
+        self.height_ctrl = HeightController(c.height, 1.0 / rates.height, plant.mass_kg, plant.gravity)
+        sp = scn.setpoints
+        self.plan = (
+            WaypointPlan(
+                [(w.x_m, w.y_m, w.z_m) for w in sp.waypoints],
+                [w.hold_s for w in sp.waypoints],
+                sp.acceptance_radius_m,
+            )
+            if sp.waypoints
+            else None
+        )
+        self.position_ctrl = PositionController(c.position, 1.0 / rates.position, plant.gravity)
+        self.mixer = Mixer.from_plant(plant)
+        self.att_schedule = attitude_schedule(sp, math.radians(v.start_yaw_deg))
+
+    # --- the loop ------------------------------------------------------------------------------
+    def run(self, live: Callable[[FlightLog], LiveSink] | None = None) -> FlightLog:
+        scn, plant = self.scn, self.plant
+        rates = scn.rates_hz
+        p_imu = rates.period_ticks("imu")
+        p_att = rates.period_ticks("attitude")
+        p_est = rates.period_ticks("estimator")
+        p_hgt = rates.period_ticks("height")
+        p_pos = rates.period_ticks("position")
+        p_log = rates.period_ticks("log")
+        base = 0
+        for p in (
+            p_imu,
+            p_att,
+            p_est,
+            p_hgt,
+            p_pos,
+            p_log,
+            self.sensors.tick_divisor,
+            self.disturbances.tick_divisor,
+        ):
+            base = gcd(base, p)
+        dt = plant.dt_s
+        n_ticks = round(scn.duration_s * rates.physics)
+        rows = n_ticks // p_log + 1
+        health_names = tuple(self.altitude["ekf"].sensor_names)
+        log = FlightLog.allocate(
+            rows,
+            health_names,
+            scenario=scn.name,
+            controller=self.controller_kind,
+            estimator=self.estimator_kind,
+            seed=self.seed,
+            log_hz=rates.log,
+        )
+        log.windows = [Window(*w) for w in self.sensors.windows()]
+        log.steps = self._steps()
+        sink = live(log) if live else None
+        sent = 0
+        s = log.series
+
+        active = self.altitude.get(self.estimator_kind)
+        start = plant.pos_w
+        z_home = float(start[2])
+        yaw_hold = math.radians(scn.vehicle.start_yaw_deg)
+        att_est = self.truth_attitude.estimate(plant.truth()) if self.ahrs is None else self.ahrs.initial()
+        alt_est = AltitudeEstimate(0.0, z_home, 0.0, 0.0, 0.0, 0.0, "none")
+        hor_est = self.horizontal.estimate()
+        pending: list[HeightSample] = []
+        acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
+        collective = plant.hover_thrust_n * 4 if not scn.vehicle.start_on_ground else 0.0
+        torque = np.zeros(3)
+        thrusts = np.full(4, collective / 4)
+        sp_euler = np.array([0.0, 0.0, yaw_hold])
+        sp_xy = start[:2].copy()
+        z_sp = altitude_at(scn.setpoints, 0.0)
+        att_i = 0
+        last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
+        row = 0
+
+        k = 0
+        while k <= n_ticks:
+            t = k * dt
+            # 1. sensors (+ interference) and physical disturbances
+            meas = self.sensors.poll(k)
+            self.disturbances.apply(plant, k)
+            # 2. estimators
+            if meas.imu is not None and self.ahrs is not None:
+                att_est = self.ahrs.update(meas.imu, meas.mag)
+                acc_up_sum += att_est.accel_up_mps2
+                acc_xy_sum += self.ahrs.accel_xy_w()
+                acc_n += 1
+            if self.ahrs is None and k % p_imu == 0:
+                att_est = self.truth_attitude.estimate(plant.truth())
+                acc_up_sum += att_est.accel_up_mps2
+                acc_n += 1
+            if meas.baro is not None:
+                pending.append(heights.from_baro(meas.baro))
+                last["baro"] = meas.baro.height_m
+            if meas.gnss is not None:
+                pending.append(heights.from_gnss(meas.gnss))
+                last["gnss"] = float(meas.gnss.pos_w[2])
+                last["fix"] = _FIX_CODE[meas.gnss.fix]
+            if meas.range is not None:
+                h = self.range_to_height(meas.range, att_est.euler_rad)
+                pending.append(h)
+                last["range"] = h.z_m
+            if k % p_est == 0:
+                acc_up = acc_up_sum / acc_n if acc_n else None
+                acc_xy = acc_xy_sum / acc_n if acc_n else None
+                for est in self.altitude.values():
+                    est.step(t, acc_up, pending)
+                hor_est = self.horizontal.step(t, acc_xy, meas.gnss if meas.gnss is not None else None)
+                if active is not None:
+                    alt_est = active.estimate()
+                else:  # the labelled "truth" estimator
+                    alt_est = _true_altitude(plant, t, att_est.accel_up_mps2)
+                pending = []
+                acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
+            # 3. setpoints and the height loop
+            if self.plan is not None and k % p_pos == 0:
+                pos_est = np.array([*hor_est.pos_xy_m, alt_est.z_m])
+                sp_xy, z_sp, yaw_sp = self.plan.update(pos_est, yaw_hold, scn.setpoints.yaw)
+                roll_sp, pitch_sp = self.position_ctrl.update(sp_xy, hor_est, att_est.euler_rad[2])
+                sp_euler = np.array([roll_sp, pitch_sp, yaw_sp])
+            elif self.plan is None:
+                z_sp = altitude_at(scn.setpoints, t)
+                while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
+                    sp_euler = np.array(self.att_schedule[att_i][1])
+                    att_i += 1
+            if k % p_hgt == 0:
+                e = att_est.euler_rad
+                collective = self.height_ctrl.update(z_sp, alt_est, e[0], e[1])
+            # 4. attitude loop and mixer
+            if k % p_att == 0:
+                torque = self.attitude_ctrl.update(sp_euler, att_est)
+                thrusts = self.mixer.mix(collective, torque)
+                self.attitude_ctrl.applied(self.mixer.unmix(thrusts)[1:])
+                plant.apply(thrusts)
+            # 5. log, outcome
+            if k % p_log == 0:
+                truth = plant.truth()
+                s["t_s"][row] = t
+                s["true_pos_w"][row] = truth.pos_w
+                s["true_vel_w"][row] = truth.vel_w
+                s["true_euler"][row] = truth.euler_rad
+                s["true_omega_b"][row] = truth.omega_b
+                s["true_quat"][row] = truth.quat_wb
+                s["meas_baro_z"][row] = last["baro"]
+                s["meas_gnss_z"][row] = last["gnss"]
+                s["meas_gnss_fix"][row] = last["fix"]
+                s["meas_range_z"][row] = last["range"]
+                last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
+                s["est_z"][row] = alt_est.z_m
+                s["est_vz"][row] = alt_est.vz_mps
+                s["est_z_std"][row] = alt_est.z_std_m
+                s["est_vz_std"][row] = alt_est.vz_std_mps
+                s["est_source"][row] = _SOURCE_CODE[alt_est.source]
+                s["est_euler"][row] = att_est.euler_rad
+                s["est_pos_xy"][row] = hor_est.pos_xy_m
+                for name in ("ekf", "complementary", "raw"):
+                    s[f"height_{name}"][row] = self.altitude[name].estimate().z_m
+                s["sp_pos_w"][row] = (sp_xy[0], sp_xy[1], z_sp)
+                s["sp_euler"][row] = sp_euler
+                s["cmd_collective"][row] = collective
+                s["cmd_torque_b"][row] = torque
+                s["rotor_cmd"][row] = thrusts
+                s["rotor_thrust"][row] = plant.rotor_thrusts_n
+                log.health[row] = [alt_est.health.get(n, False) for n in health_names]
+                row += 1
+                log.n = row
+                if sink is not None and (row - sent) * p_log * dt >= 0.1:
+                    sink(sent, row)
+                    sent = row
+                outcome = self._outcome(truth, start)
+                if outcome is not None:
+                    log.outcome, log.outcome_cause = outcome
+                    log.outcome_time_s = t
+                    break
+            if k == n_ticks:
+                break
+            step = min(base, n_ticks - k)
+            plant.step(step)
+            k += step
+        if sink is not None and sent < row:
+            sink(sent, row)
+        log.trim()
+        return log
+
+    def _outcome(self, truth, start: np.ndarray) -> tuple[str, str] | None:
+        """("crashed" | "diverged", cause) when the flight has ended badly, else None."""
+        if not (np.isfinite(truth.pos_w).all() and np.isfinite(truth.vel_w).all()):
+            return "diverged", "non-finite state"
+        if np.linalg.norm(truth.pos_w - start) > RUNAWAY_DISTANCE_M:
+            return "diverged", f"more than {RUNAWAY_DISTANCE_M:.0f} m from the start"
+        if np.linalg.norm(truth.vel_w) > RUNAWAY_SPEED_MPS:
+            return "diverged", f"faster than {RUNAWAY_SPEED_MPS:.0f} m/s"
+        cause = self.plant.check_crash()
+        return ("crashed", cause) if cause else None
+
+    def _steps(self) -> list[Step]:
+        """Setpoint steps, for the step-response metrics."""
+        sp = self.scn.setpoints
+        steps = []
+        if sp.altitude_interp == "step" and not sp.waypoints:
+            for a, b in zip(sp.altitude, sp.altitude[1:], strict=False):
+                if b.z_m != a.z_m:
+                    steps.append(Step("altitude", b.t_s, a.z_m, b.z_m))
+        prev = (0.0, 0.0, math.radians(self.scn.vehicle.start_yaw_deg))
+        for t, angles in self.att_schedule:
+            for channel, before, after in zip(("roll", "pitch", "yaw"), prev, angles, strict=True):
+                if after != before:
+                    steps.append(Step(channel, t, before, after))
+            prev = angles
+        return steps
+
+
+def _true_altitude(plant: Plant, t: float, accel_up: float) -> AltitudeEstimate:
+    """The labelled "truth" altitude estimate (isolating controllers from estimation)."""
+    return AltitudeEstimate(
+        t_s=t,
+        z_m=float(plant.pos_w[2]),
+        vz_mps=float(plant.vel_w[2]),
+        az_mps2=accel_up,
+        z_std_m=0.0,
+        vz_std_mps=0.0,
+        source="none",
+        health={},
+    )

@@ -1,0 +1,169 @@
+"""FlightLog: the time series of one flight, as preallocated numpy columns at the log rate.
+
+Columns (N rows, one per log tick; NaN where a value did not exist at that tick):
+  t_s                      s
+  true_pos_w (N,3)         m, world            true_vel_w (N,3)   m/s, world
+  true_euler (N,3)         rad roll/pitch/yaw  true_omega_b (N,3) rad/s, body
+  true_quat (N,4)          w,x,y,z body->world
+  meas_baro_z              m, last barometer height delivered since the previous row (NaN: none)
+  meas_gnss_z              m, last RTK/GNSS height delivered (NaN: none)
+  meas_gnss_fix            0 none, 1 m-level GNSS, 2 RTK fixed (of that sample; 0 when none)
+  meas_range_z             m, last ultrasonic height (range turned into height) delivered (NaN: none)
+  est_z, est_vz            m, m/s: the estimate the controllers used
+  est_z_std, est_vz_std    m, m/s: its 1-sigma
+  est_source               code of the active height source (HEIGHT_SOURCES index)
+  est_euler (N,3)          rad, attitude estimate the controllers used
+  est_pos_xy (N,2)         m, horizontal estimate
+  height_ekf, height_complementary, height_raw
+                           m, each altitude estimator run side by side on the same measurements
+                           (only the one named in `estimator` closes the loop)
+  sp_pos_w (N,3)           m, position setpoint (z = altitude setpoint)
+  sp_euler (N,3)           rad, attitude setpoint given to the attitude controller
+  cmd_collective           N, collective thrust command
+  cmd_torque_b (N,3)       N·m, torque command
+  rotor_cmd (N,4)          N, rotor thrust commands after the mixer
+  rotor_thrust (N,4)       N, thrust the rotors produce (after the motor lag)
+  health (N,S)             bool, sensor health as the altitude estimator judges it (names in `health_names`)
+Metadata: scenario, controller, estimator, seed, log_hz, outcome ("ok" | "crashed" | "diverged"),
+outcome_time_s, outcome_cause, windows (interference: kind, target, start_s, end_s) and
+steps (setpoint steps: channel, t_s, value before, value after; angles in rad, altitude in m).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uavctl.atomic import atomic_path
+
+HEIGHT_SOURCES = ("none", "ultrasonic", "rtk", "gnss", "baro")
+SERIES_SHAPES: dict[str, tuple[int, ...]] = {
+    "t_s": (),
+    "true_pos_w": (3,),
+    "true_vel_w": (3,),
+    "true_euler": (3,),
+    "true_omega_b": (3,),
+    "true_quat": (4,),
+    "meas_baro_z": (),
+    "meas_gnss_z": (),
+    "meas_gnss_fix": (),
+    "meas_range_z": (),
+    "est_z": (),
+    "est_vz": (),
+    "est_z_std": (),
+    "est_vz_std": (),
+    "est_source": (),
+    "est_euler": (3,),
+    "est_pos_xy": (2,),
+    "height_ekf": (),
+    "height_complementary": (),
+    "height_raw": (),
+    "sp_pos_w": (3,),
+    "sp_euler": (3,),
+    "cmd_collective": (),
+    "cmd_torque_b": (3,),
+    "rotor_cmd": (4,),
+    "rotor_thrust": (4,),
+}
+
+
+@dataclass(frozen=True)
+class Window:
+    """An interference event's window."""
+
+    kind: str
+    target: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class Step:
+    """A setpoint step on one channel ("roll", "pitch", "yaw" in rad, "altitude" in m)."""
+
+    channel: str
+    t_s: float
+    before: float
+    after: float
+
+
+@dataclass
+class FlightLog:
+    """Columns of one flight plus what it was and how it ended. Build with `FlightLog.allocate`."""
+
+    series: dict[str, np.ndarray]
+    health: np.ndarray
+    health_names: tuple[str, ...]
+    scenario: str
+    controller: str
+    estimator: str
+    seed: int
+    log_hz: int
+    n: int = 0  # rows written so far
+    outcome: str = "ok"
+    outcome_time_s: float | None = None
+    outcome_cause: str = ""
+    windows: list[Window] = field(default_factory=list)
+    steps: list[Step] = field(default_factory=list)
+
+    @classmethod
+    def allocate(cls, rows: int, health_names: tuple[str, ...], **meta) -> FlightLog:
+        series = {k: np.full((rows, *shape), np.nan) for k, shape in SERIES_SHAPES.items()}
+        health = np.zeros((rows, len(health_names)), dtype=bool)
+        return cls(series=series, health=health, health_names=health_names, **meta)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        """Column access as attributes (log.t_s), trimmed to the rows written."""
+        series = self.__dict__.get("series")
+        if series is not None and name in series:
+            return series[name][: self.n]
+        raise AttributeError(name)
+
+    def trim(self) -> None:
+        """Drop the unwritten rows (after a flight that ended early)."""
+        self.series = {k: v[: self.n] for k, v in self.series.items()}
+        self.health = self.health[: self.n]
+
+    def meta(self) -> dict:
+        return {
+            "scenario": self.scenario,
+            "controller": self.controller,
+            "estimator": self.estimator,
+            "seed": self.seed,
+            "log_hz": self.log_hz,
+            "outcome": self.outcome,
+            "outcome_time_s": self.outcome_time_s,
+            "outcome_cause": self.outcome_cause,
+            "health_names": list(self.health_names),
+            "windows": [w.__dict__ for w in self.windows],
+            "steps": [s.__dict__ for s in self.steps],
+        }
+
+    def save_npz(self, path: Path) -> None:
+        """Write the columns and metadata to `path` atomically (temporary file, then rename)."""
+        path = Path(path)
+        arrays = {k: v[: self.n] for k, v in self.series.items()}
+        arrays["health"] = self.health[: self.n]
+        arrays["meta_json"] = np.array(json.dumps(self.meta()))
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+    @classmethod
+    def load_npz(cls, path: Path) -> FlightLog:
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta_json"]))
+            series = {k: z[k] for k in SERIES_SHAPES}
+            health = z["health"]
+        log = cls(
+            series=series,
+            health=health,
+            health_names=tuple(meta.pop("health_names")),
+            windows=[Window(**w) for w in meta.pop("windows")],
+            steps=[Step(**s) for s in meta.pop("steps")],
+            **meta,
+        )
+        log.n = len(series["t_s"])
+        return log

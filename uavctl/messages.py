@@ -1,0 +1,140 @@
+"""Frozen messages that cross stage boundaries (plant -> sensors -> estimators -> controllers -> mixer).
+
+Frames: world is MuJoCo's (x forward, y left, z up, ENU-like); body is FLU. Quaternions are w-first
+and rotate body vectors into the world. Euler angles are ZYX (yaw, then pitch, then roll), in
+radians; with z up, a positive pitch tilts the nose down and accelerates the vehicle along +x.
+Every field says its unit and frame. Arrays are numpy float64 and are not to be mutated.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+HeightSource = Literal["ultrasonic", "rtk", "gnss", "baro", "none"]
+GnssFix = Literal["rtk_fixed", "gnss", "none"]
+
+
+@dataclass(frozen=True, slots=True)
+class TrueState:
+    """The plant's true state. Only the plant, the sensors and the metrics may read it."""
+
+    t_s: float  # s, simulation time
+    pos_w: np.ndarray  # m, (3,), body origin in the world
+    vel_w: np.ndarray  # m/s, (3,), body origin velocity in the world
+    quat_wb: np.ndarray  # (4,) w,x,y,z, body -> world
+    euler_rad: np.ndarray  # rad, (3,) roll, pitch, yaw (ZYX)
+    omega_b: np.ndarray  # rad/s, (3,) body rates, body frame
+    specific_force_b: np.ndarray  # m/s^2, (3,) what an ideal accelerometer reads, body frame
+    range_m: float  # m, true rangefinder distance along body -z; -1 when nothing is hit
+
+
+@dataclass(frozen=True, slots=True)
+class ImuSample:
+    """Accelerometer + gyro sample, body frame (FLU)."""
+
+    t_s: float  # s, time the sample was taken
+    accel_b: np.ndarray  # m/s^2, (3,) specific force (reads +g up at rest)
+    gyro_b: np.ndarray  # rad/s, (3,)
+
+
+@dataclass(frozen=True, slots=True)
+class MagSample:
+    """Magnetometer sample, body frame."""
+
+    t_s: float  # s
+    field_b: np.ndarray  # tesla (as MuJoCo's magnetometer), (3,)
+
+
+@dataclass(frozen=True, slots=True)
+class BaroSample:
+    """Barometric height: the pressure altitude referenced so that it reads the start height at t=0."""
+
+    t_s: float  # s
+    height_m: float  # m, world z of the body origin as the barometer sees it
+
+
+@dataclass(frozen=True, slots=True)
+class GnssSample:
+    """RTK / GNSS position with its fix status and the receiver's stated accuracy."""
+
+    t_s: float  # s
+    pos_w: np.ndarray  # m, (3,) world position of the body origin
+    fix: GnssFix  # rtk_fixed (cm level) or gnss (m level)
+    sigma_h_m: float  # m, stated horizontal 1-sigma
+    sigma_v_m: float  # m, stated vertical 1-sigma
+
+
+@dataclass(frozen=True, slots=True)
+class RangeSample:
+    """Ultrasonic range along the body -z axis; only produced inside the valid window."""
+
+    t_s: float  # s
+    range_m: float  # m
+
+
+@dataclass(frozen=True, slots=True)
+class Measurements:
+    """What the sensors deliver at one tick. None means no new sample (not due, or lost)."""
+
+    imu: ImuSample | None = None
+    mag: MagSample | None = None
+    baro: BaroSample | None = None
+    gnss: GnssSample | None = None
+    range: RangeSample | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class HeightSample:
+    """One height observation, already expressed as world z of the body origin."""
+
+    t_s: float  # s
+    source: HeightSource  # which sensor
+    z_m: float  # m
+    sigma_m: float  # m, 1-sigma the estimator should assume
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeEstimate:
+    """Attitude and body rates as estimated (or, when `source == "truth"`, copied from the plant)."""
+
+    t_s: float  # s
+    quat_wb: np.ndarray  # (4,) w,x,y,z, body -> world
+    euler_rad: np.ndarray  # rad, (3,) roll, pitch, yaw
+    omega_b: np.ndarray  # rad/s, (3,) bias-corrected body rates
+    accel_up_mps2: float  # m/s^2, world vertical acceleration (specific force rotated to world, minus g)
+    source: str  # "ahrs" or "truth"
+
+
+@dataclass(frozen=True, slots=True)
+class AltitudeEstimate:
+    """Height estimate with its uncertainty, the active height source and each sensor's health."""
+
+    t_s: float  # s
+    z_m: float  # m, world z of the body origin
+    vz_mps: float  # m/s, world vertical speed
+    az_mps2: float  # m/s^2, world vertical acceleration
+    z_std_m: float  # m, 1-sigma
+    vz_std_mps: float  # m/s, 1-sigma
+    source: HeightSource  # active height reference
+    health: dict[str, bool] = field(default_factory=dict)  # sensor name -> healthy (not declared faulty)
+
+
+@dataclass(frozen=True, slots=True)
+class HorizontalEstimate:
+    """Horizontal position and velocity estimate, world frame."""
+
+    t_s: float  # s
+    pos_xy_m: np.ndarray  # m, (2,)
+    vel_xy_mps: np.ndarray  # m/s, (2,)
+    pos_std_m: float  # m, 1-sigma (larger of the two axes)
+
+
+@dataclass(frozen=True, slots=True)
+class ThrustTorque:
+    """Collective thrust along body +z and body torques: what the mixer turns into rotor thrusts."""
+
+    collective_n: float  # N, along body +z
+    torque_b: np.ndarray  # N*m, (3,) roll, pitch, yaw torque, body frame

@@ -1,0 +1,302 @@
+"""The plant: a MuJoCo quadrotor with named accessors, rotor thrust input, wind, pushes and crash detection.
+
+Only the plant and the sensors may read the true state (`truth()` and the properties below); estimators
+and controllers get measurements and estimates instead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from uavctl.messages import TrueState
+from uavctl.rotations import quat_to_euler
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+DEFAULT_MODEL = MODELS_DIR / "scene.xml"
+BODY = "quad"
+ROTORS = ("rotor1", "rotor2", "rotor3", "rotor4")
+SENSORS = ("accel", "gyro", "mag", "pos", "quat", "linvel", "sonar")
+
+
+class ModelError(ValueError):
+    """The model file is missing or lacks something the plant needs."""
+
+
+@dataclass(frozen=True)
+class CrashLimits:
+    """When a flight counts as crashed."""
+
+    max_tilt_rad: float = math.radians(80.0)  # rad, tilt of body z from world z
+    max_impact_speed_mps: float = 2.0  # m/s, vertical speed when a geom first touches the ground
+
+
+def _resolve_model(path: str | Path | None) -> Path:
+    if path is None:
+        return DEFAULT_MODEL
+    p = Path(path)
+    if not p.is_absolute() and not p.exists() and (MODELS_DIR / p).exists():
+        p = MODELS_DIR / p
+    return p
+
+
+def load_model(path: str | Path | None = None) -> mujoco.MjModel:
+    """Compile an MJCF file and check it has the body, rotors and sensors the plant needs."""
+    p = _resolve_model(path)
+    if not p.is_file():
+        raise ModelError(f"model file not found: {p}")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(p))
+    except ValueError as exc:
+        raise ModelError(f"{p}: MuJoCo could not compile it: {exc}") from None
+    missing = []
+    names = {
+        "body": (mujoco.mjtObj.mjOBJ_BODY, (BODY,)),
+        "actuator": (mujoco.mjtObj.mjOBJ_ACTUATOR, ROTORS),
+        "sensor": (mujoco.mjtObj.mjOBJ_SENSOR, SENSORS),
+    }
+    for kind, (obj, wanted) in names.items():
+        missing += [f"{kind} '{n}'" for n in wanted if mujoco.mj_name2id(model, obj, n) < 0]
+    if missing:
+        raise ModelError(
+            f"{p}: missing {', '.join(missing)} (a uavctl vehicle needs body '{BODY}', "
+            f"actuators {', '.join(ROTORS)} and sensors {', '.join(SENSORS)})"
+        )
+    dyn = {int(model.actuator(n).dyntype[0]) for n in ROTORS}
+    if len(dyn) != 1:
+        raise ModelError(f"{p}: the four rotors must share one dyntype (a mixed set flips the vehicle)")
+    return model
+
+
+def _ellipsoid_projected_area(r: np.ndarray, u: np.ndarray) -> float:
+    """Area of an axis-aligned ellipsoid (semi-axes r) projected on the plane normal to unit u.
+
+    The lemma in MuJoCo's fluid documentation (computation/fluid.rst, "Ellipsoid projection").
+    """
+    rx, ry, rz = r
+    ux, uy, uz = u
+    num = (ry * rz) ** 4 * ux**2 + (rz * rx) ** 4 * uy**2 + (rx * ry) ** 4 * uz**2
+    den = (ry * rz) ** 2 * ux**2 + (rz * rx) ** 2 * uy**2 + (rx * ry) ** 2 * uz**2
+    return math.pi * math.sqrt(num / den)
+
+
+def equivalent_drag_area(model: mujoco.MjModel, direction_b: np.ndarray) -> float:
+    """C·S (m²) such that MuJoCo's quadratic drag along `direction_b` equals -½·C·ρ·S·|V|·V (paper eq. 7).
+
+    MuJoCo's ellipsoid model gives f_D = -ρ·[C_blunt·A_proj + C_slender·(A_max - A_proj)]·|v|·v per geom,
+    with A_max = π·r_max·r_mid, so C·S = 2·Σ[C_blunt·A_proj + C_slender·(A_max - A_proj)].
+    Only ellipsoid geoms with fluidshape="ellipsoid" whose axes are aligned with the body are supported.
+    """
+    u = np.asarray(direction_b, float) / np.linalg.norm(direction_b)
+    body = model.body(BODY).id
+    total = 0.0
+    for g in range(model.ngeom):
+        if model.geom_bodyid[g] != body or model.geom_fluid[g, 0] == 0:
+            continue
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_ELLIPSOID:
+            raise ModelError("equivalent_drag_area supports ellipsoid fluid geoms only")
+        r = model.geom_size[g].copy()
+        c_blunt, c_slender = model.geom_fluid[g, 1], model.geom_fluid[g, 2]
+        a_proj = _ellipsoid_projected_area(r, u)
+        s = np.sort(r)
+        a_max = math.pi * s[2] * s[1]
+        total += 2.0 * (c_blunt * a_proj + c_slender * (a_max - a_proj))
+    return total
+
+
+class Plant:
+    """A MuJoCo quadrotor. Inputs are rotor thrusts (N); outputs are the true state and sensor readings."""
+
+    def __init__(
+        self,
+        model_path: str | Path | None = None,
+        physics_hz: int | None = None,
+        crash: CrashLimits | None = None,
+    ) -> None:
+        self.model = load_model(model_path)
+        m = self.model
+        if physics_hz is not None:
+            m.opt.timestep = 1.0 / physics_hz
+        self.data = mujoco.MjData(m)
+        self.crash_limits = crash or CrashLimits()
+        self.body_id = m.body(BODY).id
+        self.physics_hz = round(1.0 / m.opt.timestep)
+        if abs(self.physics_hz * m.opt.timestep - 1.0) > 1e-9:
+            raise ModelError(f"timestep {m.opt.timestep} s is not 1/N of a second")
+        self.dt_s = m.opt.timestep
+        self.gravity = float(-m.opt.gravity[2])
+        self.mass_kg = float(m.body_subtreemass[self.body_id])
+        self._nominal_body_mass = float(m.body_mass[self.body_id])
+        # Inertia about the CoM in body axes: MuJoCo stores principal moments in the frame body_iquat.
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, m.body_iquat[self.body_id])
+        rot = rot.reshape(3, 3)
+        self.inertia_b = np.diag(rot @ np.diag(m.body_inertia[self.body_id]) @ rot.T).copy()
+        self.hover_thrust_n = self.mass_kg * self.gravity / len(ROTORS)
+        self.rotor_ids = [m.actuator(n).id for n in ROTORS]
+        self.rotor_max_n = float(m.actuator_ctrlrange[self.rotor_ids[0], 1])
+        com = m.body_ipos[self.body_id]
+        self.rotor_pos_b = np.array([m.site_pos[m.actuator_trnid[i, 0]] - com for i in self.rotor_ids])
+        self.rotor_gear = np.array([m.actuator_gear[i] for i in self.rotor_ids])
+        self.range_offset_m = float(m.site("sonar").pos[2])
+        d = self.data
+        self._acc = d.sensor("accel").data
+        self._gyro = d.sensor("gyro").data
+        self._mag = d.sensor("mag").data
+        self._pos = d.sensor("pos").data
+        self._quat = d.sensor("quat").data
+        self._vel = d.sensor("linvel").data
+        self._range = d.sensor("sonar").data
+        self._ground_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == 0}
+        self._last_vz = 0.0
+        self.reset()
+
+    # --- state setting -----------------------------------------------------------------------
+    def reset(self, pos_w: np.ndarray | None = None, yaw_rad: float = 0.0, on_ground: bool = False) -> None:
+        """Put the vehicle at `pos_w` (default the hover keyframe's), level, at rest, motors at hover thrust.
+
+        With `on_ground` the vehicle rests on its legs with motors off; its z is set from the model.
+        """
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        key = m.key("hover").id if mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_KEY, "hover") >= 0 else None
+        if key is not None:
+            mujoco.mj_resetDataKeyframe(m, d, key)
+        if pos_w is not None:
+            d.qpos[:3] = pos_w
+        d.qpos[3:7] = [math.cos(yaw_rad / 2), 0.0, 0.0, math.sin(yaw_rad / 2)]
+        thrust = 0.0 if on_ground else self.hover_thrust_n
+        d.act[:] = thrust
+        d.ctrl[:] = thrust
+        if on_ground:
+            d.qpos[2] = self.rest_height_m()
+        self.set_wind(np.zeros(3))
+        self.push(np.zeros(3), np.zeros(3))
+        self.set_payload(0.0)
+        mujoco.mj_forward(m, d)
+        self._last_vz = 0.0
+
+    def rest_height_m(self) -> float:
+        """z of the body origin when the vehicle stands level on flat ground at z = 0."""
+        m = self.model
+        lowest = min(
+            m.geom_pos[g, 2] - m.geom_size[g, 0]
+            for g in range(m.ngeom)
+            if m.geom_bodyid[g] == self.body_id
+            and m.geom_contype[g]
+            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+        )
+        return -float(lowest)
+
+    def apply(self, thrusts_n: np.ndarray) -> None:
+        """Command the four rotor thrusts (N); MuJoCo clamps to ctrlrange and applies the motor lag."""
+        self.data.ctrl[:] = thrusts_n
+
+    def step(self, n: int = 1) -> None:
+        """Advance the physics by n steps."""
+        mujoco.mj_step(self.model, self.data, nstep=n)
+
+    def set_wind(self, wind_w: np.ndarray) -> None:
+        """Air velocity in the world (m/s), seen by MuJoCo's fluid drag."""
+        self.model.opt.wind[:] = wind_w
+
+    def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None:
+        """External force (N) and torque (N·m) at the CoM, world frame, held until changed."""
+        self.data.xfrc_applied[self.body_id, :3] = force_w
+        self.data.xfrc_applied[self.body_id, 3:] = torque_w
+
+    def set_payload(self, extra_mass_kg: float) -> None:
+        """Add mass at the body's CoM (a payload the controllers are not told about)."""
+        self.model.body_mass[self.body_id] = self._nominal_body_mass + extra_mass_kg
+
+    # --- truth ---------------------------------------------------------------------------------
+    @property
+    def t_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def pos_w(self) -> np.ndarray:
+        return self._pos.copy()
+
+    @property
+    def vel_w(self) -> np.ndarray:
+        return self._vel.copy()
+
+    @property
+    def quat_wb(self) -> np.ndarray:
+        return self._quat.copy()
+
+    @property
+    def omega_b(self) -> np.ndarray:
+        return self._gyro.copy()
+
+    @property
+    def gyro_b(self) -> np.ndarray:
+        return self._gyro.copy()
+
+    @property
+    def specific_force_b(self) -> np.ndarray:
+        return self._acc.copy()
+
+    @property
+    def mag_b(self) -> np.ndarray:
+        return self._mag.copy()
+
+    @property
+    def range_m(self) -> float:
+        return float(self._range[0])
+
+    @property
+    def rotor_thrusts_n(self) -> np.ndarray:
+        """Thrust each rotor produces now (after the motor lag)."""
+        return self.data.act.copy()
+
+    def euler_rad(self) -> tuple[float, float, float]:
+        q = self._quat
+        return quat_to_euler(q[0], q[1], q[2], q[3])
+
+    def truth(self) -> TrueState:
+        return TrueState(
+            t_s=self.t_s,
+            pos_w=self.pos_w,
+            vel_w=self.vel_w,
+            quat_wb=self.quat_wb,
+            euler_rad=np.array(self.euler_rad()),
+            omega_b=self.omega_b,
+            specific_force_b=self.specific_force_b,
+            range_m=self.range_m,
+        )
+
+    # --- outcome -------------------------------------------------------------------------------
+    def check_crash(self) -> str | None:
+        """The cause if the vehicle has crashed now (tilt past the limit, or a hard ground impact), else None.
+
+        Call it at a steady rate; the impact speed is the vertical speed at the previous call, so that a
+        touchdown is judged by how fast the vehicle was coming down, not by the contact's rebound.
+        """
+        q = self._quat
+        cos_tilt = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
+        vz_before = self._last_vz
+        self._last_vz = float(self._vel[2])
+        if cos_tilt < math.cos(self.crash_limits.max_tilt_rad):
+            return f"tilt {math.degrees(math.acos(max(-1.0, cos_tilt))):.0f} deg past the limit"
+        d = self.data
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if (c.geom1 in self._ground_geoms) != (c.geom2 in self._ground_geoms):
+                impact = -min(vz_before, float(self._vel[2]))
+                if impact > self.crash_limits.max_impact_speed_mps:
+                    return f"hit the ground at {impact:.1f} m/s"
+        return None
+
+    def on_ground(self) -> bool:
+        """Whether any vehicle geom touches the ground."""
+        d = self.data
+        return any(
+            (d.contact[i].geom1 in self._ground_geoms) != (d.contact[i].geom2 in self._ground_geoms)
+            for i in range(d.ncon)
+        )

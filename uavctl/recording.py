@@ -1,0 +1,515 @@
+"""Rerun recordings of a flight: a .rrd file written after the flight, a live stream during it, a viewer.
+
+Both paths share `_Recorder`, which sends the rows of a FlightLog with `send_columns` (one call per
+entity, about 200x cheaper than `rr.log` per step), on two timelines: `sim_time` (duration) and `step`
+(the log row, a sequence). NaN rows are dropped per series, so a series holds only rows with data.
+
+Entities:
+  world/vehicle (Transform3D of the true pose; static hull, "+" arms, numbered rotors, nose arrow below it),
+  world/path (the true path as one short strip per ~0.1 s, shown from the start up to the time cursor),
+  world/setpoint (Points3D), plots/height/{true,setpoint,estimate,ekf,complementary,raw} and
+  plots/height/raw/{baro,range,gnss} (the measurements, as points), plots/vertical_speed/{true,estimate},
+  plots/attitude/{roll,pitch,yaw}/{setpoint,true,estimate} (deg), plots/rotors/{1..4} (N),
+  plots/torque/{x,y,z} (N·m), interference/<kind>_<target> (1 inside the event's windows, 0 outside;
+  the static TextDocument at `interference` lists them), events/{setpoints,interference,outcome}
+  (TextLog), summary (static TextDocument: run, outcome).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import math
+import os
+import socket
+import subprocess
+import sys
+import uuid
+from dataclasses import dataclass
+from pathlib import Path
+from urllib.parse import urlparse
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from uavctl.flightlog import FlightLog, Window
+
+APP_ID = "uavctl"
+ARM_M = 0.225  # rotor distance from the centre (DESIGN section 5), "+" layout: 1 +y, 2 +x, 3 -y, 4 -x
+ROTOR_XY = ((0.0, ARM_M), (ARM_M, 0.0), (0.0, -ARM_M), (-ARM_M, 0.0))
+PATH_SEGMENT_S = 0.1  # the path is sent as strips of this length, so the viewer can draw it growing
+DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
+CONNECT_TIMEOUT_S = 2.0
+
+TRUE, SETPOINT, ESTIMATE = (235, 235, 235), (230, 60, 60), (255, 160, 30)
+EKF, COMPLEMENTARY, RAW = (60, 200, 90), (170, 110, 255), (150, 150, 150)
+MEAS = {
+    "baro": ("meas_baro_z", (70, 140, 255)),
+    "range": ("meas_range_z", (0, 210, 210)),
+    "gnss": ("meas_gnss_z", (240, 220, 40)),
+}
+ROTOR_COLORS = ((80, 160, 255), (255, 120, 80), (80, 160, 255), (255, 120, 80))  # CCW 1, 3 / CW 2, 4
+AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (80, 130, 255))
+
+
+@dataclass(frozen=True)
+class _Series:
+    """One scalar time series: entity `path` <- `column`[:, index] * scale."""
+
+    path: str
+    column: str
+    index: int | None
+    label: str
+    color: tuple[int, int, int]
+    scale: float = 1.0
+    points: bool = False  # sparse measurements: markers rather than a line
+
+
+def _series() -> list[_Series]:
+    deg = math.degrees(1.0)
+    s = [
+        _Series("plots/height/true", "true_pos_w", 2, "true z", TRUE),
+        _Series("plots/height/setpoint", "sp_pos_w", 2, "setpoint", SETPOINT),
+        _Series("plots/height/estimate", "est_z", None, "estimate (closes the loop)", ESTIMATE),
+        _Series("plots/height/ekf", "height_ekf", None, "EKF", EKF),
+        _Series("plots/height/complementary", "height_complementary", None, "complementary", COMPLEMENTARY),
+        _Series("plots/height/raw", "height_raw", None, "raw source", RAW),
+        *(_Series(f"plots/height/raw/{k}", col, None, k, c, points=True) for k, (col, c) in MEAS.items()),
+        _Series("plots/vertical_speed/true", "true_vel_w", 2, "true vz", TRUE),
+        _Series("plots/vertical_speed/estimate", "est_vz", None, "estimate vz", ESTIMATE),
+    ]
+    for i, axis in enumerate(("roll", "pitch", "yaw")):
+        s += [
+            _Series(f"plots/attitude/{axis}/setpoint", "sp_euler", i, f"{axis} setpoint", SETPOINT, deg),
+            _Series(f"plots/attitude/{axis}/true", "true_euler", i, f"{axis} true", TRUE, deg),
+            _Series(f"plots/attitude/{axis}/estimate", "est_euler", i, f"{axis} estimate", ESTIMATE, deg),
+        ]
+    s += [
+        _Series(f"plots/rotors/{i + 1}", "rotor_thrust", i, f"rotor {i + 1}", ROTOR_COLORS[i])
+        for i in range(4)
+    ]
+    s += [
+        _Series(f"plots/torque/{a}", "cmd_torque_b", i, f"τ{a}", AXIS_COLORS[i]) for i, a in enumerate("xyz")
+    ]
+    return s
+
+
+def interference_path(w: Window) -> str:
+    """Entity of an interference event's 0/1 flag."""
+    return f"interference/{w.kind}_{w.target}"
+
+
+def outcome_text(log: FlightLog) -> str:
+    """One line: "ok: flew 30.0 s" or "crashed at 13.2 s: hit the ground at 3.1 m/s"."""
+    if log.outcome == "ok":
+        return f"ok: flew {log.n / log.log_hz:.1f} s"
+    when = f" at {log.outcome_time_s:.1f} s" if log.outcome_time_s is not None else ""
+    cause = f": {log.outcome_cause}" if log.outcome_cause else ""
+    return f"{log.outcome}{when}{cause}"
+
+
+def _step_text(channel: str, before: float, after: float) -> str:
+    if channel == "altitude":
+        return f"altitude setpoint {before:.2f} -> {after:.2f} m"
+    return f"{channel} setpoint {math.degrees(before):.1f} -> {math.degrees(after):.1f} deg"
+
+
+def _windows_doc(log: FlightLog) -> str:
+    if not log.windows:
+        return "No interference in this flight."
+    rows = "\n".join(f"| {w.kind} | {w.target} | {w.start_s:.2f} | {w.end_s:.2f} |" for w in log.windows)
+    return f"| event | sensor | start (s) | end (s) |\n|---|---|---|---|\n{rows}\n"
+
+
+def _summary_doc(log: FlightLog, finished: bool) -> str:
+    outcome = outcome_text(log) if finished else "in flight"
+    steps = "".join(f"\n- {s.t_s:.2f} s: {_step_text(s.channel, s.before, s.after)}" for s in log.steps)
+    return (
+        f"# {log.scenario}\n\ncontroller **{log.controller}**, estimator **{log.estimator}**, "
+        f"seed {log.seed}, logged at {log.log_hz} Hz\n\n**Outcome:** {outcome}\n\n"
+        f"## Setpoint steps{steps or ' none'}\n\n"
+        f"## Interference\n{_windows_doc(log)}"
+    )
+
+
+def blueprint() -> rrb.Blueprint:
+    """The 3D view beside a column of plots (height, attitude, rotors and torque, interference)."""
+    since_start = [
+        rrb.VisibleTimeRange(
+            tl, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
+        )
+        for tl in ("sim_time", "step")
+    ]
+    left = rrb.Vertical(
+        rrb.Spatial3DView(
+            origin="/world", name="vehicle", overrides={"/world/path": rrb.VisibleTimeRanges(since_start)}
+        ),
+        rrb.Tabs(
+            rrb.TextDocumentView(origin="/summary", name="summary"),
+            rrb.TextLogView(origin="/events", name="events"),
+        ),
+        row_shares=[3, 1],
+    )
+    right = rrb.Vertical(
+        rrb.TimeSeriesView(origin="/plots/height", name="height (m)"),
+        rrb.TimeSeriesView(origin="/plots/vertical_speed", name="vertical speed (m/s)"),
+        rrb.Horizontal(
+            *(
+                rrb.TimeSeriesView(origin=f"/plots/attitude/{a}", name=f"{a} (deg)")
+                for a in ("roll", "pitch", "yaw")
+            )
+        ),
+        rrb.Horizontal(
+            rrb.TimeSeriesView(origin="/plots/rotors", name="rotor thrust (N)"),
+            rrb.TimeSeriesView(origin="/plots/torque", name="torque command (N·m)"),
+        ),
+        rrb.TimeSeriesView(origin="/interference", name="interference (1 = active)"),
+        row_shares=[3, 1, 2, 2, 1],
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(left, right, column_shares=[2, 3]),
+        rrb.TimePanel(timeline="sim_time", state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+    )
+
+
+def _time_ns(t_s: np.ndarray) -> np.ndarray:
+    """Seconds -> timedelta64[ns], rounded (a bare float cast would truncate 0.29 s to 289999999 ns)."""
+    return np.round(t_s * 1e9).astype(np.int64).astype("timedelta64[ns]")
+
+
+class _Recorder:
+    """Sends a FlightLog's rows to a RecordingStream; the stream's sink is chosen by the caller."""
+
+    def __init__(self, rec: rr.RecordingStream, log: FlightLog, finished: bool) -> None:
+        self.rec = rec
+        self.log = log
+        self.finished = finished  # the flight is over (a recording written afterwards)
+        self.series = _series()
+        self._flags: set[str] = set()
+        self._events_sent: set[tuple[str, float, str]] = set()
+        self._last_path_row: int | None = None  # last finite path row already sent (to join the strips)
+        self._log_static()
+
+    # --- static content ------------------------------------------------------------------------
+    def _log_static(self) -> None:
+        rec = self.rec
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log(
+            "world/vehicle/hull",
+            rr.Ellipsoids3D(half_sizes=[[0.12, 0.12, 0.05]], colors=[(230, 80, 30)], fill_mode="solid"),
+            static=True,
+        )
+        rec.log(
+            "world/vehicle/arms",
+            rr.Boxes3D(
+                half_sizes=[[ARM_M, 0.008, 0.008], [0.008, ARM_M, 0.008]],
+                colors=[(40, 40, 40)] * 2,
+                fill_mode="solid",
+            ),
+            static=True,
+        )
+        rec.log(
+            "world/vehicle/rotors",
+            rr.Cylinders3D(
+                centers=[(x, y, 0.04) for x, y in ROTOR_XY],
+                lengths=[0.004] * 4,
+                radii=[0.127] * 4,
+                colors=list(ROTOR_COLORS),
+                labels=["1", "2", "3", "4"],
+            ),
+            static=True,
+        )
+        rec.log(
+            "world/vehicle/nose",
+            rr.Arrows3D(origins=[[0, 0, 0]], vectors=[[0.35, 0, 0]], colors=[(230, 60, 60)]),
+            static=True,
+        )
+        rec.log("world/path", rr.LineStrips3D.from_fields(colors=[(255, 200, 60)], radii=[0.01]), static=True)
+        rec.log("world/setpoint", rr.Points3D.from_fields(colors=[SETPOINT], radii=[0.04]), static=True)
+        for s in self.series:
+            style = (
+                rr.SeriesPoints(colors=[s.color], names=s.label, markers="circle", marker_sizes=2)
+                if s.points
+                else rr.SeriesLines(colors=[s.color], names=s.label, widths=1.5)
+            )
+            rec.log(s.path, style, static=True)
+        self._log_docs()
+
+    def _log_docs(self) -> None:
+        md = "text/markdown"
+        self.rec.log("interference", rr.TextDocument(_windows_doc(self.log), media_type=md), static=True)
+        summary = _summary_doc(self.log, self.finished)
+        self.rec.log("summary", rr.TextDocument(summary, media_type=md), static=True)
+
+    # --- rows ----------------------------------------------------------------------------------
+    def _send_scalars(self, path: str, t: np.ndarray, rows: np.ndarray, v: np.ndarray, full: list) -> None:
+        """Send the finite values of `v`; `full` is the index of all the rows, reused when none is NaN."""
+        ok = np.isfinite(v)
+        if ok.all():
+            self.rec.send_columns(path, indexes=full, columns=rr.Scalars.columns(scalars=v))
+        elif ok.any():
+            index = self._index(t[ok], rows[ok])
+            self.rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=v[ok]))
+
+    @staticmethod
+    def _index(t: np.ndarray, rows: np.ndarray) -> list[rr.TimeColumn]:
+        return [rr.TimeColumn("sim_time", duration=_time_ns(t)), rr.TimeColumn("step", sequence=rows)]
+
+    def send(self, start: int, end: int) -> None:
+        """Send rows [start, end) of every series."""
+        sr = self.log.series
+        t_all = sr["t_s"][start:end]
+        has_t = np.isfinite(t_all)
+        if not has_t.any():
+            return
+        rows = np.arange(start, end)[has_t]
+        t = t_all[has_t]
+        full = self._index(t, rows)
+        for s in self.series:
+            col = sr[s.column][start:end][has_t]
+            v = col if s.index is None else col[:, s.index]
+            self._send_scalars(s.path, t, rows, v * s.scale if s.scale != 1.0 else v, full)
+        self._send_pose(t, rows, sr["true_pos_w"][start:end][has_t], sr["true_quat"][start:end][has_t])
+        sp = sr["sp_pos_w"][start:end][has_t]
+        ok = np.isfinite(sp).all(axis=1)
+        if ok.any():
+            self.rec.send_columns(
+                "world/setpoint",
+                indexes=self._index(t[ok], rows[ok]),
+                columns=rr.Points3D.columns(positions=sp[ok]),
+            )
+        for key, windows in itertools.groupby(
+            sorted(self.log.windows, key=interference_path), interference_path
+        ):
+            flag = np.zeros(t.size)
+            for w in windows:
+                flag[(t >= w.start_s) & (t < w.end_s)] = 1.0
+            if key not in self._flags:
+                self._flags.add(key)
+                self.rec.log(
+                    key,
+                    rr.SeriesLines(
+                        names=key.split("/", 1)[1], colors=[(240, 90, 60)], interpolation_mode="StepAfter"
+                    ),
+                    static=True,
+                )
+            self._send_scalars(key, t, rows, flag, full)
+        self._send_events(float(t[-1]))
+
+    def _send_pose(self, t: np.ndarray, rows: np.ndarray, pos: np.ndarray, quat_wxyz: np.ndarray) -> None:
+        ok = np.isfinite(pos).all(axis=1) & np.isfinite(quat_wxyz).all(axis=1)
+        if not ok.any():
+            return
+        t, rows, pos = t[ok], rows[ok], pos[ok]
+        self.rec.send_columns(
+            "world/vehicle",
+            indexes=self._index(t, rows),
+            columns=rr.Transform3D.columns(
+                translation=pos, quaternion=quat_wxyz[ok][:, [1, 2, 3, 0]]
+            ),  # xyzw
+        )
+        # the path as strips of ~0.1 s, each starting at the previous strip's last point
+        seg = max(1, round(PATH_SEGMENT_S * self.log.log_hz))
+        strips, last = [], []
+        prev = self._last_path_row
+        for i in range(0, rows.size, seg):
+            j = min(i + seg, rows.size)
+            pts = pos[i:j]
+            if prev is not None:
+                pts = np.vstack([self.log.series["true_pos_w"][prev], pts])
+            if len(pts) >= 2:
+                strips.append(pts)
+                last.append(j - 1)
+            prev = int(rows[j - 1])
+        self._last_path_row = prev
+        if strips:
+            idx = np.array(last)
+            self.rec.send_columns(
+                "world/path",
+                indexes=self._index(t[idx], rows[idx]),
+                columns=rr.LineStrips3D.columns(strips=strips),
+            )
+
+    def _events(self, finished: bool) -> list[tuple[str, float, str, str]]:
+        log = self.log
+        ev = [
+            ("events/setpoints", s.t_s, _step_text(s.channel, s.before, s.after), "INFO") for s in log.steps
+        ]
+        for w in log.windows:
+            ev.append(("events/interference", w.start_s, f"{w.kind} on {w.target} starts", "WARN"))
+            ev.append(("events/interference", w.end_s, f"{w.kind} on {w.target} ends", "INFO"))
+        if finished:
+            level = "INFO" if log.outcome == "ok" else "ERROR"
+            ev.append(("events/outcome", self._t_end(), outcome_text(log), level))
+        return ev
+
+    def _t_end(self) -> float:
+        """When the flight ended: the outcome time, else the end of the log."""
+        log = self.log
+        return log.outcome_time_s if log.outcome_time_s is not None else log.n / log.log_hz
+
+    def _send_events(self, t_until: float, finished: bool = False) -> None:
+        new = [e for e in self._events(finished) if e[1] <= t_until and e[:3] not in self._events_sent]
+        for path, group in itertools.groupby(sorted(new), key=lambda e: e[0]):
+            g = list(group)
+            self._events_sent.update(e[:3] for e in g)
+            times = np.array([e[1] for e in g])
+            self.rec.send_columns(
+                path,
+                indexes=self._index(times, np.round(times * self.log.log_hz).astype(np.int64)),
+                columns=rr.TextLog.columns(text=[e[2] for e in g], level=[e[3] for e in g]),
+            )
+
+    def finish(self) -> None:
+        """Log the outcome and the final summary (call after the last `send`)."""
+        self._send_events(self._t_end(), finished=True)  # events after a crash never happened
+        if not self.finished:  # live: the summary so far said "in flight"
+            self.finished = True
+            self._log_docs()
+
+
+def write_recording(log: FlightLog, path: Path, recording_id: str | None = None) -> None:
+    """Write the flight to `path` (.rrd) with the blueprint, atomically (temporary name, then rename)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")  # same directory: rename is atomic
+    try:
+        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        rec.save(tmp, default_blueprint=blueprint())
+        recorder = _Recorder(rec, log, finished=True)
+        recorder.send(0, log.n)
+        recorder.finish()
+        rec.disconnect()  # flushes and writes the footer
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _has_display() -> bool:
+    if sys.platform != "linux":
+        return True
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+def rerun_binary() -> Path:
+    """The Rerun viewer executable shipped with rerun-sdk (the real binary, not the Python wrapper)."""
+    spec = importlib.util.find_spec("rerun_cli")
+    if spec is None or spec.origin is None:
+        raise FileNotFoundError("the rerun_cli package (part of rerun-sdk) is not installed")
+    exe = Path(spec.origin).parent / ("rerun.exe" if sys.platform == "win32" else "rerun")
+    if not exe.exists():
+        raise FileNotFoundError(f"Rerun viewer executable not found at {exe}")
+    return exe
+
+
+def _check_reachable(url: str) -> None:
+    """Raise ConnectionError at once if nothing listens at `url` (connect_grpc itself would wait ~5 s)."""
+    u = urlparse(url)
+    port = u.port or (443 if u.scheme in ("rerun", "rerun+https") else 80)
+    try:
+        socket.create_connection((u.hostname or "127.0.0.1", port), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as e:
+        raise ConnectionError(
+            f"no Rerun viewer at {url} ({e}); start one with `rerun` or `rerun --web-viewer --bind 127.0.0.1`"
+        ) from e
+
+
+class LiveStream:
+    """Streams a flight to a Rerun viewer while it runs; call `send` with each batch of new rows.
+
+    With `url` it connects to a running viewer; otherwise with `spawn` it starts a native viewer
+    (which needs a display), else it connects to the default local viewer. `save_path` streams to a
+    .rrd file instead of a viewer (for tests and headless runs). Fails at once with ConnectionError or
+    RuntimeError when there is no viewer to talk to, instead of buffering silently.
+    """
+
+    def __init__(
+        self,
+        log: FlightLog,
+        spawn: bool = True,
+        url: str | None = None,
+        *,
+        save_path: Path | None = None,
+        recording_id: str | None = None,
+        port: int = 9876,
+    ) -> None:
+        self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        bp = blueprint()
+        if save_path is not None:
+            self.rec.save(save_path, default_blueprint=bp)
+        elif url is not None or not spawn:
+            url = url or DEFAULT_URL
+            _check_reachable(url)
+            self.rec.connect_grpc(url, default_blueprint=bp)
+        else:
+            if not _has_display():
+                raise RuntimeError(
+                    "cannot start a Rerun viewer window: no display (DISPLAY and WAYLAND_DISPLAY are unset); "
+                    "run `rerun --web-viewer --bind 127.0.0.1` and pass its URL, or view the .rrd afterwards"
+                )
+            url = f"rerun+http://127.0.0.1:{port}/proxy"
+            # spawn without connecting, so that a viewer that failed to start is an error, not a stall
+            rr.spawn(port=port, connect=False, recording=self.rec, executable_path=str(rerun_binary()))
+            try:
+                _check_reachable(url)
+            except ConnectionError as e:
+                raise RuntimeError(f"the spawned Rerun viewer did not come up on port {port}: {e}") from e
+            self.rec.connect_grpc(url, default_blueprint=bp)
+        self._recorder = _Recorder(self.rec, log, finished=False)
+        self._closed = False
+
+    def send(self, start_row: int, end_row: int) -> None:
+        """Send rows [start_row, end_row) of every series."""
+        self._recorder.send(start_row, end_row)
+
+    def close(self) -> None:
+        """Send the outcome and disconnect (idempotent)."""
+        if not self._closed:
+            self._closed = True
+            self._recorder.finish()
+            self.rec.disconnect()
+
+    def __enter__(self) -> LiveStream:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def viewer_command(rrd: Path, web: bool, web_port: int = 9090, grpc_port: int = 9876) -> list[str]:
+    """The command that opens `rrd`: the native viewer, or the web viewer served on 127.0.0.1 only."""
+    cmd = [str(rerun_binary())]
+    if web:
+        cmd += [
+            "--web-viewer",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(web_port),
+            "--port",
+            str(grpc_port),
+        ]
+    return [*cmd, str(rrd)]
+
+
+def view(target: Path, web: bool = False, web_port: int = 9090, grpc_port: int = 9876) -> int:
+    """Open a run directory's flight.rrd (or a given .rrd) in the Rerun viewer; returns its exit code.
+
+    Without a display (or with `web`) the web viewer is served bound to 127.0.0.1 and the viewer prints
+    the URL to open ("Hosting a web-viewer at http://127.0.0.1:9090 - connect at ..."). Blocks until
+    the viewer exits (Ctrl-C stops it).
+    """
+    target = Path(target)
+    rrd = target / "flight.rrd" if target.is_dir() else target
+    if not rrd.is_file():
+        raise FileNotFoundError(f"no Rerun recording at {rrd}")
+    # run the binary itself: killing the `rerun` Python wrapper would leave the viewer running
+    proc = subprocess.Popen(viewer_command(rrd, web or not _has_display(), web_port, grpc_port))
+    try:
+        return proc.wait()
+    except KeyboardInterrupt:
+        proc.terminate()
+        return proc.wait()

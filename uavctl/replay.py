@@ -1,0 +1,314 @@
+"""Replay a real PX4 ULog through our altitude EKF and complementary filter, beside PX4 EKF2.
+
+The log's accelerometer (FRD specific force) is rotated to the world with the log's own attitude
+(`vehicle_attitude`, NED) when it has one, else with our AHRS run on the log's gyro (FRD turned
+into FLU); its barometer comes from `sensor_combined.baro_alt_meter` (older PX4) or
+`vehicle_air_data.baro_alt_meter` / `sensor_baro` (newer). Both estimators run with the default
+parameters used for simulated flights, at the 100 Hz estimator rate. On a bench log the vehicle is
+still, so the spread (std, peak-to-peak) of the height and vertical speed after the first second
+is the estimate's error; PX4 EKF2's `vehicle_local_position` from the same sensors is the reference.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uavctl.estimation import Ahrs, AltitudeEkf, ComplementaryConfig, ComplementaryFilter, EkfConfig
+from uavctl.estimation.heights import BARO_SIGMA_M
+from uavctl.messages import HeightSample, ImuSample
+
+ESTIMATOR_RATE_HZ = 100
+SKIP_S = 1.0  # s, the start left out of the statistics (filters settling)
+GRAVITY = 9.81  # m/s^2, as the simulation; the filters' accelerometer bias absorbs the local value
+_ACC = [f"accelerometer_m_s2[{i}]" for i in range(3)]
+_GYRO = [f"gyro_rad[{i}]" for i in range(3)]
+_TOPICS = ["sensor_combined", "vehicle_air_data", "sensor_baro", "vehicle_attitude", "vehicle_local_position"]
+
+
+class ReplayError(ValueError):
+    """The log cannot be replayed (unreadable, or the needed topics are missing)."""
+
+
+@dataclass(frozen=True)
+class SeriesStats:
+    """Spread of a series after the first second: std and peak-to-peak (None where not available)."""
+
+    height_std_m: float
+    height_p2p_m: float
+    vz_std_mps: float | None = None
+    vz_p2p_mps: float | None = None
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    """What a replay measured, and where it wrote its files."""
+
+    log_path: str
+    baro_topic: str  # where the barometer came from
+    attitude_source: str  # "vehicle_attitude" (the log's) or "ahrs" (ours, on the log's gyro)
+    duration_s: float
+    stats: dict[str, SeriesStats]  # raw_baro, ekf, complementary, px4_ekf2 (if logged)
+    series: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False)  # name -> (t_s, values)
+    json_path: Path | None = None
+    rrd_path: Path | None = None
+
+
+@dataclass(frozen=True)
+class _LogData:
+    imu_t: np.ndarray  # s
+    acc_frd: np.ndarray  # m/s^2, (N, 3)
+    gyro_frd: np.ndarray | None  # rad/s, (N, 3)
+    baro_t: np.ndarray  # s
+    baro_m: np.ndarray  # m, altitude
+    baro_topic: str
+    att_t: np.ndarray | None  # s
+    att_q: np.ndarray | None  # (M, 4) w, x, y, z, FRD -> NED
+    px4_t: np.ndarray | None
+    px4_height: np.ndarray | None  # m, up
+    px4_vz: np.ndarray | None  # m/s, up
+
+
+def _pressure_altitude(p_pa: np.ndarray) -> np.ndarray:
+    """ISA pressure altitude (m) from static pressure (Pa)."""
+    return 44330.77 * (1.0 - (p_pa / 101325.0) ** 0.190263)
+
+
+def _read(log_path: Path) -> _LogData:
+    """The arrays the replay needs, or a ReplayError naming what is missing."""
+    from pyulog import ULog
+
+    try:
+        ulog = ULog(str(log_path), _TOPICS)
+    except Exception as exc:  # pyulog raises bare Exceptions on bad files
+        raise ReplayError(f"{log_path}: cannot read the ULog ({exc})") from exc
+    topics = {d.name: d.data for d in ulog.data_list if d.multi_id == 0}
+
+    sc = topics.get("sensor_combined")
+    if sc is None or any(k not in sc for k in _ACC):
+        raise ReplayError(f"{log_path}: no accelerometer: topic sensor_combined (accelerometer_m_s2) missing")
+    imu_t = sc["timestamp"] * 1e-6
+    acc = np.column_stack([sc[k] for k in _ACC]).astype(float)
+    gyro = np.column_stack([sc[k] for k in _GYRO]).astype(float) if all(k in sc for k in _GYRO) else None
+
+    if "baro_alt_meter" in sc and "baro_timestamp_relative" in sc:
+        rel = sc["baro_timestamp_relative"].astype(np.int64)
+        ok = rel != 0x7FFFFFFF  # PX4's RELATIVE_TIMESTAMP_INVALID: no baro in that sample
+        bt_us, first = np.unique(sc["timestamp"].astype(np.int64)[ok] + rel[ok], return_index=True)
+        baro_t, baro_m = bt_us * 1e-6, sc["baro_alt_meter"][ok][first]
+        baro_topic = "sensor_combined.baro_alt_meter"
+    elif "vehicle_air_data" in topics and "baro_alt_meter" in topics["vehicle_air_data"]:
+        ad = topics["vehicle_air_data"]
+        baro_t = ad.get("timestamp_sample", ad["timestamp"]) * 1e-6
+        baro_m, baro_topic = ad["baro_alt_meter"], "vehicle_air_data.baro_alt_meter"
+    elif "sensor_baro" in topics:
+        sb = topics["sensor_baro"]
+        baro_t = sb.get("timestamp_sample", sb["timestamp"]) * 1e-6
+        if "altitude" in sb:  # PX4 <= 1.11 logged the altitude itself
+            baro_m, baro_topic = sb["altitude"], "sensor_baro.altitude"
+        else:
+            p = sb["pressure"].astype(float)
+            p = p * 100.0 if np.median(p) < 2000.0 else p  # older logs: millibar, newer: pascal
+            baro_m, baro_topic = _pressure_altitude(p), "sensor_baro.pressure"
+    else:
+        raise ReplayError(
+            f"{log_path}: no barometer: none of the topics sensor_combined.baro_alt_meter, "
+            "vehicle_air_data.baro_alt_meter, sensor_baro is in the log"
+        )
+
+    att = topics.get("vehicle_attitude")
+    if att is not None:
+        att_t = att["timestamp"] * 1e-6
+        att_q = np.column_stack([att[f"q[{i}]"] for i in range(4)]).astype(float)
+    elif gyro is None:
+        raise ReplayError(
+            f"{log_path}: no attitude: topic vehicle_attitude missing and sensor_combined has no gyro_rad"
+        )
+    else:
+        att_t = att_q = None
+
+    lp = topics.get("vehicle_local_position")
+    px4 = (None, None, None)
+    if lp is not None and "z" in lp and "vz" in lp:
+        px4 = (lp["timestamp"] * 1e-6, -lp["z"].astype(float), -lp["vz"].astype(float))
+    return _LogData(imu_t, acc, gyro, np.asarray(baro_t, float), np.asarray(baro_m, float), baro_topic,
+                    att_t, att_q, *px4)  # fmt: skip
+
+
+def _accel_up_from_log_attitude(d: _LogData) -> np.ndarray:
+    """(R·f)_up − g with the log's FRD -> NED quaternion held from its latest sample."""
+    assert d.att_t is not None and d.att_q is not None
+    i = np.clip(np.searchsorted(d.att_t, d.imu_t, side="right") - 1, 0, len(d.att_t) - 1)
+    w, x, y, z = d.att_q[i].T
+    f = d.acc_frd
+    # Third row of R(q) gives the NED down component; up = -down.
+    r20, r21, r22 = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    down = r20 * f[:, 0] + r21 * f[:, 1] + r22 * f[:, 2]
+    return -down - GRAVITY
+
+
+def _accel_up_from_ahrs(d: _LogData) -> np.ndarray:
+    """(R·f)_z − g with our AHRS on the log's gyro and accelerometer, FRD turned into FLU (y, z negated)."""
+    assert d.gyro_frd is not None
+    flip = np.array([1.0, -1.0, -1.0])
+    ahrs = Ahrs(magnetic_field_w=(1.0, 0.0, 0.0))  # no magnetometer fused: yaw is irrelevant here
+    out = np.empty(len(d.imu_t))
+    for k, (t, f, g) in enumerate(zip(d.imu_t, d.acc_frd * flip, d.gyro_frd * flip, strict=True)):
+        out[k] = ahrs.update(ImuSample(float(t), f, g)).accel_up_mps2
+    return out
+
+
+def _stats(t: np.ndarray, h: np.ndarray, vz: np.ndarray | None, t_from: float) -> SeriesStats:
+    m = t >= t_from
+    if vz is None:
+        return SeriesStats(float(np.std(h[m])), float(np.ptp(h[m])))
+    return SeriesStats(float(np.std(h[m])), float(np.ptp(h[m])), float(np.std(vz[m])), float(np.ptp(vz[m])))
+
+
+def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResult:
+    """Replay `log_path`; with `out_dir`, write replay.json and replay.rrd there."""
+    log_path = Path(log_path)
+    if not log_path.is_file():
+        raise ReplayError(f"{log_path}: no such file")
+    d = _read(log_path)
+    if d.att_t is not None:
+        accel_up, attitude_source = _accel_up_from_log_attitude(d), "vehicle_attitude"
+    else:
+        accel_up, attitude_source = _accel_up_from_ahrs(d), "ahrs"
+    if len(d.baro_t) == 0 or len(d.imu_t) == 0:
+        raise ReplayError(f"{log_path}: the accelerometer or barometer topic has no samples")
+
+    baro_sigma = BARO_SIGMA_M
+    t0 = float(d.imu_t[0])
+    n_steps = int((d.imu_t[-1] - t0) * ESTIMATOR_RATE_HZ)
+    step_t = t0 + np.arange(1, n_steps + 1) / ESTIMATOR_RATE_HZ
+    # Samples in (t_{k-1}, t_k] belong to step k.
+    acc_idx = np.searchsorted(d.imu_t, step_t, side="right")
+    baro_idx = np.searchsorted(d.baro_t, step_t, side="right")
+    acc_cum = np.concatenate(([0.0], np.cumsum(accel_up)))
+    baro_t, baro_m = d.baro_t.tolist(), d.baro_m.tolist()
+
+    ekf = AltitudeEkf(EkfConfig())
+    cf = ComplementaryFilter(ComplementaryConfig())
+    z0 = float(d.baro_m[0])
+    ekf.reset(z0)
+    cf.reset(z0)
+    out = np.empty((n_steps, 4))
+    a_lo = int(np.searchsorted(d.imu_t, t0, side="right"))
+    b_lo = int(np.searchsorted(d.baro_t, t0, side="right"))
+    for k in range(n_steps):
+        a_hi, b_hi = int(acc_idx[k]), int(baro_idx[k])
+        acc = (acc_cum[a_hi] - acc_cum[a_lo]) / (a_hi - a_lo) if a_hi > a_lo else None
+        heights = [HeightSample(baro_t[j], "baro", baro_m[j], baro_sigma) for j in range(b_lo, b_hi)]
+        t = float(step_t[k])
+        e = ekf.step(t, acc, heights)
+        c = cf.step(t, acc, heights)
+        out[k] = (e.z_m, e.vz_mps, c.z_m, c.vz_mps)
+        a_lo, b_lo = a_hi, b_hi
+
+    t_from = t0 + SKIP_S
+    series: dict[str, tuple[np.ndarray, np.ndarray]] = {
+        "raw_baro/height": (d.baro_t, d.baro_m),
+        "ekf/height": (step_t, out[:, 0]),
+        "ekf/vz": (step_t, out[:, 1]),
+        "complementary/height": (step_t, out[:, 2]),
+        "complementary/vz": (step_t, out[:, 3]),
+    }
+    stats = {
+        "raw_baro": _stats(d.baro_t, d.baro_m, None, t_from),
+        "ekf": _stats(step_t, out[:, 0], out[:, 1], t_from),
+        "complementary": _stats(step_t, out[:, 2], out[:, 3], t_from),
+    }
+    if d.px4_t is not None and d.px4_height is not None and d.px4_vz is not None:
+        series["px4_ekf2/height"] = (d.px4_t, d.px4_height)
+        series["px4_ekf2/vz"] = (d.px4_t, d.px4_vz)
+        stats["px4_ekf2"] = _stats(d.px4_t, d.px4_height, d.px4_vz, t_from)
+
+    result = ReplayResult(
+        log_path=str(log_path),
+        baro_topic=d.baro_topic,
+        attitude_source=attitude_source,
+        duration_s=float(d.imu_t[-1] - t0),
+        stats=stats,
+        series=series,
+    )
+    if out_dir is None:
+        return result
+    out_dir.mkdir(parents=True, exist_ok=True)
+    json_path, rrd_path = out_dir / "replay.json", out_dir / "replay.rrd"
+    _write_json(result, json_path)
+    _write_rrd(result, rrd_path, t0, t_from)
+    return ReplayResult(**{**result.__dict__, "json_path": json_path, "rrd_path": rrd_path})
+
+
+def _write_json(result: ReplayResult, path: Path) -> None:
+    """result.json-style summary, written to a temporary name and renamed."""
+    doc = {
+        "log": result.log_path,
+        "baro_topic": result.baro_topic,
+        "attitude_source": result.attitude_source,
+        "duration_s": result.duration_s,
+        "stats_after_s": SKIP_S,
+        "estimator_rate_hz": ESTIMATOR_RATE_HZ,
+        "stats": {k: asdict(v) for k, v in result.stats.items()},
+        "ekf_config": EkfConfig().model_dump(),
+        "complementary_config": ComplementaryConfig().model_dump(),
+        "baro_sigma_m": BARO_SIGMA_M,
+    }
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=2))
+    os.replace(tmp, path)
+
+
+_COLORS = {
+    "raw_baro": [160, 160, 160],
+    "ekf": [220, 40, 40],
+    "complementary": [40, 120, 220],
+    "px4_ekf2": [40, 170, 70],
+}
+
+
+def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> None:
+    """A Rerun recording: each height as its deviation from its own mean after the first second
+    (the truth is constant, so this is the error), and each vertical speed."""
+    import rerun as rr
+
+    tmp = path.with_name(path.name + ".tmp")
+    rec = rr.RecordingStream("uavctl", recording_id=f"replay-{Path(result.log_path).stem}")
+    rec.save(str(tmp))
+    for name, (t, v) in result.series.items():
+        source, quantity = name.split("/")
+        entity = f"plots/{'height_deviation' if quantity == 'height' else 'vz'}/{source}"
+        values = v - np.mean(v[t >= t_from]) if quantity == "height" else v
+        rec.log(entity, rr.SeriesLines(colors=_COLORS[source], names=source, widths=2), static=True)
+        rec.send_columns(
+            entity,
+            indexes=[rr.TimeColumn("log_time", duration=np.asarray(t - t0, float))],
+            columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
+        )
+    rec.disconnect()
+    os.replace(tmp, path)
+
+
+def format_table(result: ReplayResult) -> str:
+    """A plain-text table of the spread of each height and vertical-speed series."""
+
+    def cell(v: float | None, unit: str) -> str:
+        return "—".rjust(12) if v is None or math.isnan(v) else f"{v:9.3f} {unit}".rjust(12)
+
+    lines = [
+        f"replay of {result.log_path} ({result.duration_s:.1f} s; baro: {result.baro_topic}; "
+        f"attitude: {result.attitude_source}); spread after the first {SKIP_S:g} s",
+        f"{'series':<15}{'height std':>12}{'height p-p':>12}{'vz std':>14}{'vz p-p':>14}",
+    ]
+    for name, s in result.stats.items():
+        lines.append(
+            f"{name:<15}{cell(s.height_std_m, 'm')}{cell(s.height_p2p_m, 'm')}"
+            f"{cell(s.vz_std_mps, 'm/s'):>14}{cell(s.vz_p2p_mps, 'm/s'):>14}"
+        )
+    return "\n".join(lines)

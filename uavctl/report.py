@@ -1,0 +1,461 @@
+"""`uavctl report DIR`: the paper's Figures 5-8 and sweep plots as PNGs, and report.md with the tables.
+
+DIR is any directory of runs (a batch, a compare, a demo): every `result.json` below it is a run, and its
+`flight.npz` (when present) the time series. Figures are drawn only from runs that have the data a figure
+needs: Fig. 5/6 need interference windows and height measurements, Fig. 7 a moving altitude reference
+with both the EKF and the complementary filter, Fig. 8 a pitch step. A batch's `summary.parquet` adds the
+swept parameters (metric-versus-parameter plots, spread over seeds) and the failed runs.
+
+Matplotlib is used through `Figure` objects on the Agg canvas (no pyplot, no global backend switch).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from uavctl.atomic import atomic_path, write_text
+from uavctl.flightlog import FlightLog, Window
+from uavctl.report_table import KEY_METRICS, lookup
+
+FIGURES_DIR = "figures"
+REPORT_FILE = "report.md"
+WORST_PER_SCENARIO = 3
+# what "worst" means, in order of preference: the first of these the scenario's runs have
+WORST_BY = ("metrics.altitude.rms_error", "metrics.pitch.rms_error", "metrics.estimate.height_rms_error_m")
+SWEEP_METRICS_MAX = 6  # panels in one metric-versus-parameter figure
+REFERENCE_MOVES_M = 0.05  # Fig. 7 needs an altitude reference that moves at least this much
+PREFERRED = {"estimator": ("ekf", "complementary", "raw", "truth"), "controller": ("adrc", "ladrc", "pid")}
+COLORS = {"truth": "black", "ekf": "tab:blue", "complementary": "tab:orange", "reference": "tab:green",
+          "baro": "tab:gray", "range": "tab:purple", "gnss": "tab:brown", "pid": "tab:red",
+          "adrc": "tab:blue", "ladrc": "tab:cyan", "setpoint": "black"}
+
+
+@dataclass
+class Run:
+    """A run found under the report directory."""
+
+    result: dict[str, Any]
+    run_dir: Path
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def scenario(self) -> str:
+        return str(self.result.get("scenario"))
+
+    @property
+    def npz(self) -> Path:
+        return self.run_dir / ((self.result.get("files") or {}).get("timeseries") or "flight.npz")
+
+    @property
+    def recording(self) -> Path | None:
+        name = (self.result.get("files") or {}).get("recording")
+        return self.run_dir / name if name and (self.run_dir / name).is_file() else None
+
+    def label(self) -> str:
+        return f"{self.result.get('controller')}-{self.result.get('estimator')}-s{self.result.get('seed')}"
+
+
+# --- finding runs -------------------------------------------------------------------------------------
+
+
+def find_runs(root: Path) -> list[Run]:
+    """Every run under `root` (result.json files), with the swept parameters from batch manifests."""
+    params: dict[Path, dict[str, Any]] = {}
+    for manifest in sorted(root.rglob("batch.json")):
+        try:
+            entries = json.loads(manifest.read_text(encoding="utf-8")).get("runs", [])
+        except (OSError, ValueError):
+            continue
+        for e in entries:
+            params[(manifest.parent / e["run_id"]).resolve()] = e.get("params") or {}
+    runs = []
+    for path in sorted(root.rglob("result.json")):
+        try:
+            result = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            continue
+        if isinstance(result, dict) and "scenario" in result:
+            runs.append(Run(result, path.parent, params.get(path.parent.resolve(), {})))
+    return runs
+
+
+def failed_rows(root: Path) -> list[dict[str, Any]]:
+    """Summary rows of runs that did not finish (errors, timeouts) from any batch under `root`."""
+    import pyarrow.parquet as pq
+
+    rows = []
+    for path in sorted(root.rglob("summary.parquet")):
+        rows += [r for r in pq.read_table(path, columns=["run_id", "status", "error"]).to_pylist()
+                 if r["status"] != "done"]
+    return rows
+
+
+def _rank(run: Run) -> tuple:
+    """Sort key for the run that represents its scenario: preferred estimator and controller, low seed."""
+    def pref(kind: str) -> int:
+        order = PREFERRED[kind]
+        value = run.result.get(kind)
+        return order.index(value) if value in order else len(order)
+
+    return (bool(run.params), pref("estimator"), pref("controller"), run.result.get("seed") or 0,
+            str(run.run_dir))
+
+
+def _load(run: Run) -> FlightLog | None:
+    return FlightLog.load_npz(run.npz) if run.npz.is_file() else None
+
+
+# --- figures ------------------------------------------------------------------------------------------
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
+    return path
+
+
+def _shade(ax: Axes, windows: Sequence[Window]) -> None:
+    """Interference windows as shaded spans, one legend entry per (kind, target)."""
+    seen = set()
+    for w in windows:
+        name = f"{w.kind}: {w.target}"
+        ax.axvspan(w.start_s, w.end_s, color="tab:red", alpha=0.12, lw=0,
+                   label=None if name in seen else f"interference ({name})")
+        seen.add(name)
+
+
+def _finite(*arrays: np.ndarray) -> bool:
+    return all(np.isfinite(a).any() for a in arrays)
+
+
+def _title(run: Run, what: str) -> str:
+    return f"{what}\n{run.scenario} · {run.label()}"
+
+
+def fig_height(run: Run, log: FlightLog, path: Path) -> Path:
+    """Fig. 5: raw height data vs the filtered estimate vs the truth, through the interference windows."""
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    ax = fig.subplots()
+    t = log.t_s
+    _shade(ax, log.windows)
+    for name, col in (("baro", "meas_baro_z"), ("range", "meas_range_z"), ("gnss", "meas_gnss_z")):
+        z = getattr(log, col)
+        if np.isfinite(z).any():
+            ax.plot(t, z, ".", ms=2.5, color=COLORS[name], alpha=0.6, label=f"raw {name}")
+    if np.isfinite(log.height_ekf).any():
+        ax.plot(t, log.height_ekf, color=COLORS["ekf"], lw=1.4, label="EKF (filtered)")
+    if log.estimator != "ekf":
+        ax.plot(t, log.est_z, color=COLORS.get(log.estimator, "tab:olive"), lw=1.2,
+                label=f"{log.estimator} (flown)")
+    ax.plot(t, log.true_pos_w[:, 2], color=COLORS["truth"], lw=1.0, ls="--", label="truth")
+    _limit_to(ax, log.true_pos_w[:, 2], log.height_ekf)
+    ax.set(xlabel="time (s)", ylabel="height (m)", title=_title(run, "Height before and after filtering"))
+    ax.legend(loc="best", fontsize=8, ncols=2)
+    return _save(fig, path)
+
+
+def fig_vspeed(run: Run, log: FlightLog, path: Path) -> Path:
+    """Fig. 6: vertical speed, the estimate (±2σ) vs the truth, and the differenced raw height."""
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    ax = fig.subplots()
+    t = log.t_s
+    _shade(ax, log.windows)
+    raw = log.height_raw
+    ok = np.isfinite(raw)
+    if ok.sum() > 2:
+        # unfiltered: a finite difference of the raw height, as the paper's "before filtering" curve
+        ax.plot(t[ok][1:], np.diff(raw[ok]) / np.diff(t[ok]), color=COLORS["baro"], lw=0.6, alpha=0.6,
+                label="raw (differenced height)")
+    vz, sd = log.est_vz, log.est_vz_std
+    ax.fill_between(t, vz - 2 * sd, vz + 2 * sd, color=COLORS["ekf"], alpha=0.2, lw=0, label="±2σ")
+    ax.plot(t, vz, color=COLORS["ekf"], lw=1.4, label=f"{log.estimator} estimate")
+    ax.plot(t, log.true_vel_w[:, 2], color=COLORS["truth"], lw=1.0, ls="--", label="truth")
+    _limit_to(ax, log.true_vel_w[:, 2], vz)
+    ax.set(xlabel="time (s)", ylabel="vertical speed (m/s)",
+           title=_title(run, "Vertical speed before and after filtering"))
+    ax.legend(loc="best", fontsize=8, ncols=2)
+    return _save(fig, path)
+
+
+def fig_estimators(run: Run, log: FlightLog, path: Path) -> Path:
+    """Fig. 7: EKF vs complementary filter vs the reference height vs the truth."""
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    ax = fig.subplots()
+    t = log.t_s
+    _shade(ax, log.windows)
+    ax.plot(t, log.sp_pos_w[:, 2], color=COLORS["reference"], lw=2.0, alpha=0.7, label="reference")
+    ax.plot(t, log.height_complementary, color=COLORS["complementary"], lw=1.2, label="complementary")
+    ax.plot(t, log.height_ekf, color=COLORS["ekf"], lw=1.2, label="EKF")
+    ax.plot(t, log.true_pos_w[:, 2], color=COLORS["truth"], lw=1.0, ls="--", label="truth")
+    _limit_to(ax, log.true_pos_w[:, 2], log.sp_pos_w[:, 2])
+    ax.set(xlabel="time (s)", ylabel="height (m)", title=_title(run, "EKF vs complementary filter"))
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def fig_pitch_step(runs: Sequence[tuple[Run, FlightLog]], path: Path) -> Path:
+    """Fig. 8: the pitch step, true pitch (deg) of each controller vs the setpoint, zoomed on the step."""
+    fig = Figure(figsize=(9, 4.5), layout="constrained")
+    ax = fig.subplots()
+    first_run, first = runs[0]
+    step = next(s for s in first.steps if s.channel == "pitch")
+    t0, t1 = step.t_s - 0.5, min(first.t_s[-1], step.t_s + 4.0)
+    view = (first.t_s >= t0) & (first.t_s <= t1)
+    ax.plot(first.t_s[view], np.degrees(first.sp_euler[view, 1]), color=COLORS["setpoint"], lw=1.2,
+            ls=":", label="setpoint")
+    for run, log in runs:
+        v = (log.t_s >= t0) & (log.t_s <= t1)
+        name = str(run.result.get("controller"))
+        ax.plot(log.t_s[v], np.degrees(log.true_euler[v, 1]), color=COLORS.get(name), lw=1.4,
+                label=f"{name.upper()} (s{run.result.get('seed')})")
+    ax.set(xlabel="time (s)", ylabel="pitch (deg)",
+           title=f"Pitch step {math.degrees(step.before):g}° → {math.degrees(step.after):g}°, PID vs ADRC\n"
+                 f"{first_run.scenario} · estimator {first_run.result.get('estimator')}")
+    ax.legend(loc="best", fontsize=8)
+    return _save(fig, path)
+
+
+def _limit_to(ax: Axes, *series: np.ndarray, margin: float = 0.5) -> None:
+    """Y limits around the given series (so raw data spikes do not squash the curves that matter)."""
+    vals = np.concatenate([s[np.isfinite(s)] for s in series])
+    if vals.size:
+        lo, hi = float(vals.min()), float(vals.max())
+        pad = max(margin * (hi - lo), 0.2)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+# --- sweep plots ---------------------------------------------------------------------------------------
+
+
+def _number(v: Any) -> float | None:
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+def swept_params(runs: Sequence[Run]) -> list[str]:
+    """Parameters (override key paths) that take more than one value among the runs."""
+    keys = sorted({k for r in runs for k in r.params})
+    return [k for k in keys if len({json.dumps(r.params.get(k), default=str) for r in runs}) > 1]
+
+
+def sweep_metrics(runs: Sequence[Run]) -> list[tuple[str, str]]:
+    """(title, path) of the key metrics with numbers in these runs (at most SWEEP_METRICS_MAX)."""
+    cols = [(t, p) for t, p in KEY_METRICS if any(_number(lookup(r.result, p)) is not None for r in runs)]
+    return cols[:SWEEP_METRICS_MAX]
+
+
+def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]], path: Path) -> Path:
+    """Metric versus one swept parameter: mean ± std over seeds, one line per other-settings group."""
+    xs_all = sorted({json.dumps(r.params.get(param), default=str) for r in runs})
+    numeric = all(_number(json.loads(x)) is not None for x in xs_all)
+    position = {x: (float(json.loads(x)) if numeric else i) for i, x in enumerate(xs_all)}
+    groups: dict[str, dict[str, list[Run]]] = {}
+    for r in runs:
+        others = {k: v for k, v in r.params.items() if k != param}
+        key = f"{r.scenario} {r.result.get('controller')}-{r.result.get('estimator')}"
+        key += f" {json.dumps(others, sort_keys=True)}" if others else ""
+        groups.setdefault(key, {}).setdefault(json.dumps(r.params.get(param), default=str), []).append(r)
+    ncols = min(3, len(metrics))
+    nrows = math.ceil(len(metrics) / ncols)
+    fig = Figure(figsize=(4.2 * ncols, 3.4 * nrows + 0.6), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(nrows, ncols, squeeze=False)).ravel()
+    for ax, (title, mpath) in zip(axes, metrics, strict=False):
+        for gi, (key, by_x) in enumerate(sorted(groups.items())):
+            pts = []
+            for x, rs in by_x.items():
+                vals = [v for v in (_number(lookup(r.result, mpath)) for r in rs) if v is not None]
+                if vals:
+                    pts.append((position[x], float(np.mean(vals)), float(np.std(vals, ddof=1))
+                                if len(vals) > 1 else 0.0))
+            if pts:
+                pts.sort()
+                px, pm, ps = (np.array(c) for c in zip(*pts, strict=True))
+                ax.errorbar(px, pm, yerr=ps, marker="o", ms=4, capsize=3, lw=1.2,
+                            color=f"C{gi % 10}", label=key if ax is axes[0] else None)
+        ax.set(xlabel=param, ylabel=title, title=title)
+        if not numeric:
+            ax.set_xticks(range(len(xs_all)), [json.loads(x) if len(x) < 12 else x[:10] + "…"
+                                               for x in xs_all], rotation=30)
+        ax.grid(alpha=0.3)
+    for ax in axes[len(metrics):]:
+        ax.set_visible(False)
+    fig.legend(loc="outside lower center", fontsize=7, ncols=2)
+    fig.suptitle(f"Sweep over {param} (mean ± std over seeds)")
+    return _save(fig, path)
+
+
+# --- tables --------------------------------------------------------------------------------------------
+
+
+def _mean_std(values: Sequence[Any]) -> str:
+    vals = [v for v in (_number(x) for x in values) if v is not None]
+    if not vals:
+        return "-"
+    if len(vals) == 1:
+        return f"{vals[0]:.3g}"
+    return f"{np.mean(vals):.3g} ± {np.std(vals, ddof=1):.2g}"
+
+
+def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    def cell(x: str) -> str:
+        return x.replace("|", "\\|")
+
+    out = ["| " + " | ".join(cell(h) for h in header) + " |", "|" + "---|" * len(header)]
+    return out + ["| " + " | ".join(cell(c) for c in row) + " |" for row in rows]
+
+
+def _params_label(params: dict[str, Any]) -> str:
+    return ", ".join(f"{k}={json.dumps(v, default=str)}" for k, v in sorted(params.items())) or "-"
+
+
+def group_table(runs: Sequence[Run]) -> list[str]:
+    """Markdown rows: one per (controller, estimator, parameters), mean ± std of the key metrics."""
+    cols = [(t, p) for t, p in KEY_METRICS if any(lookup(r.result, p) is not None for r in runs)]
+    groups: dict[tuple[str, str, str], list[Run]] = {}
+    for r in runs:
+        key = (str(r.result.get("controller")), str(r.result.get("estimator")), _params_label(r.params))
+        groups.setdefault(key, []).append(r)
+    rows = []
+    for (controller, estimator, params), rs in sorted(groups.items()):
+        not_ok = sum(r.result.get("outcome") != "ok" for r in rs)
+        rows.append([controller, estimator, params, str(len(rs)), str(not_ok),
+                     *(_mean_std([lookup(r.result, p) for r in rs]) for _, p in cols)])
+    return _md_table(["controller", "estimator", "parameters", "runs", "not ok", *(t for t, _ in cols)], rows)
+
+
+def worst_runs(runs: Sequence[Run], n: int = WORST_PER_SCENARIO) -> tuple[str | None, list[Run]]:
+    """The `n` worst runs of one scenario: not-ok outcomes first, then the largest WORST_BY metric."""
+    metric = next((p for p in WORST_BY if any(_number(lookup(r.result, p)) is not None for r in runs)), None)
+
+    def badness(r: Run) -> tuple[bool, float]:
+        v = _number(lookup(r.result, metric)) if metric else None
+        return (r.result.get("outcome") == "ok", -(v if v is not None else -math.inf))
+
+    return metric, sorted(runs, key=badness)[:n]
+
+
+def _rel(path: Path, start: Path) -> str:
+    return Path(os.path.relpath(path.resolve(), start.resolve())).as_posix()
+
+
+# --- the report ----------------------------------------------------------------------------------------
+
+
+@dataclass
+class _Figures:
+    """Figures written so far: (section, caption, path)."""
+
+    root: Path
+    items: list[tuple[str, str, Path]] = field(default_factory=list)
+
+    def add(self, section: str, caption: str, make: Callable[[Path], Path], name: str) -> None:
+        self.items.append((section, caption, make(self.root / FIGURES_DIR / name)))
+
+
+def _scenario_figures(scenario: str, runs: list[Run], figs: _Figures) -> None:
+    """Figs. 5-8 for one scenario, from its representative run (and one run per controller for Fig. 8)."""
+    best = sorted(runs, key=_rank)
+    rep = best[0]
+    log = _load(rep)
+    if log is None:
+        return
+    heights = (log.meas_baro_z, log.meas_range_z, log.meas_gnss_z)
+    if log.windows and any(np.isfinite(h).any() for h in heights):
+        figs.add("Fig. 5: height through interference", f"{scenario} ({rep.label()})",
+                 lambda p: fig_height(rep, log, p), f"fig5_height_{scenario}.png")
+        figs.add("Fig. 6: vertical speed", f"{scenario} ({rep.label()})",
+                 lambda p: fig_vspeed(rep, log, p), f"fig6_vspeed_{scenario}.png")
+    sp_z = log.sp_pos_w[:, 2]
+    moves = np.isfinite(sp_z).any() and np.nanmax(sp_z) - np.nanmin(sp_z) >= REFERENCE_MOVES_M
+    if moves and _finite(log.height_ekf, log.height_complementary):
+        figs.add("Fig. 7: EKF vs complementary filter", f"{scenario} ({rep.label()})",
+                 lambda p: fig_estimators(rep, log, p), f"fig7_estimators_{scenario}.png")
+    if any(s.channel == "pitch" for s in log.steps):
+        per_controller: dict[str, tuple[Run, FlightLog]] = {}
+        for r in best:
+            c = str(r.result.get("controller"))
+            same = r.result.get("estimator") == rep.result.get("estimator") and r.params == rep.params
+            if same and c not in per_controller and (rlog := _load(r)) is not None:
+                per_controller[c] = (r, rlog)
+        pairs = sorted(per_controller.values(), key=lambda rl: PREFERRED["controller"].index(
+            rl[0].result["controller"]) if rl[0].result["controller"] in PREFERRED["controller"] else 9)
+        figs.add("Fig. 8: pitch step, PID vs ADRC", scenario,
+                 lambda p: fig_pitch_step(pairs, p), f"fig8_pitch_{scenario}.png")
+
+
+def build_report(root: Path) -> Path:
+    """Write figures/*.png and report.md into `root` from the runs below it; returns report.md's path."""
+    root = Path(root)
+    if not root.is_dir():
+        raise FileNotFoundError(f"{root}: no such directory")
+    runs = find_runs(root)
+    failures = failed_rows(root)
+    (root / FIGURES_DIR).mkdir(exist_ok=True)
+    figs = _Figures(root)
+    by_scenario: dict[str, list[Run]] = {}
+    for r in runs:
+        by_scenario.setdefault(r.scenario, []).append(r)
+    for scenario, rs in sorted(by_scenario.items()):
+        _scenario_figures(scenario, rs, figs)
+    for scenario, rs in sorted(by_scenario.items()):
+        metrics = sweep_metrics(rs)
+        for param in swept_params(rs) if metrics else []:
+            figs.add("Sweeps", f"{scenario}: {param}", partial(fig_sweep, rs, param, metrics),
+                     f"sweep_{scenario}_{_slug(param)}.png")
+    write_text(root / REPORT_FILE, _markdown(root, runs, by_scenario, failures, figs))
+    return root / REPORT_FILE
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_" else "_" for c in text)
+
+
+def _markdown(root: Path, runs: list[Run], by_scenario: dict[str, list[Run]],
+              failures: list[dict[str, Any]], figs: _Figures) -> str:
+    outcomes = [str(r.result.get("outcome")) for r in runs]
+    counts = ", ".join(f"{outcomes.count(o)} {o}" for o in dict.fromkeys(outcomes)) or "no runs"
+    lines = [f"# uavctl report: {root.name}", "",
+             f"{len(runs)} finished runs ({counts}), {len(failures)} failed runs, from `{root}`.", ""]
+    if any(r.result.get("estimator_is_truth") for r in runs):
+        lines += ["Runs marked estimator `truth` fly on the true state (controller isolation only).", ""]
+    lines += ["## Figures", ""]
+    if not figs.items:
+        lines += ["No run has the data for a figure (time series with interference, a moving altitude "
+                  "reference, a pitch step, or a parameter sweep).", ""]
+    section = None
+    for sec, caption, path in figs.items:
+        if sec != section:
+            lines += [f"### {sec}", ""]
+            section = sec
+        lines += [f"![{caption}]({_rel(path, root)})", "", f"*{caption}*", ""]
+    lines += ["## Results (mean ± std over seeds)", ""]
+    for scenario, rs in sorted(by_scenario.items()):
+        lines += [f"### {scenario}", "", *group_table(rs), ""]
+    lines += ["## Worst runs", "",
+              "Not-ok outcomes first, then the largest error. Open a recording with "
+              "`uavctl view <run directory>` (or `rerun <file>.rrd`).", ""]
+    rows = []
+    for scenario, rs in sorted(by_scenario.items()):
+        metric, worst = worst_runs(rs)
+        for r in worst:
+            value = _number(lookup(r.result, metric)) if metric else None
+            rec = f"[flight.rrd]({_rel(r.recording, root)})" if r.recording else "no recording"
+            rows.append([scenario, f"[{r.label()}]({_rel(r.run_dir / 'result.json', root)})",
+                         str(r.result.get("outcome")), f"{metric.removeprefix('metrics.')} = {value:.3g}"
+                         if metric and value is not None else "-", rec])
+    lines += [*_md_table(["scenario", "run", "outcome", "by", "recording"], rows), ""]
+    if failures:
+        lines += ["## Failed runs", "", *_md_table(["run", "status", "error"], [
+            [f["run_id"], f["status"], (f["error"] or "").splitlines()[0][:200] if f["error"] else ""]
+            for f in failures]), ""]
+    return "\n".join(lines)

@@ -1,0 +1,89 @@
+"""Plain-text tables of run results: the metrics a reader looks at first, mean ± std over seeds."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+# (column title, dotted path into result.json)
+KEY_METRICS: tuple[tuple[str, str], ...] = (
+    ("pitch overshoot %", "metrics.pitch.overshoot_pct"),
+    ("pitch rise s", "metrics.pitch.rise_time_s"),
+    ("pitch settle s", "metrics.pitch.settling_time_s"),
+    ("pitch RMS deg", "metrics.pitch.rms_error"),
+    ("alt RMS m", "metrics.altitude.rms_error"),
+    ("alt loss m", "metrics.altitude.max_altitude_loss_m"),
+    ("est z RMS m", "metrics.estimate.height_rms_error_m"),
+    ("est lag s", "metrics.estimate.height_lag_s"),
+    ("jitter N·m/s", "metrics.control.jitter_total"),
+)
+
+
+def lookup(result: dict[str, Any], path: str) -> Any:
+    node: Any = result
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return None
+        node = node[part]
+    return node
+
+
+def _fmt(values: Sequence[float]) -> str:
+    vals = [v for v in values if isinstance(v, int | float) and math.isfinite(v)]
+    if not vals:
+        return "-"
+    mean = sum(vals) / len(vals)
+    if len(vals) == 1:
+        return f"{mean:.3g}"
+    std = math.sqrt(sum((v - mean) ** 2 for v in vals) / (len(vals) - 1))
+    return f"{mean:.3g} ± {std:.2g}"
+
+
+def used_columns(results: Sequence[dict[str, Any]]) -> list[tuple[str, str]]:
+    """The key metrics that at least one result has."""
+    return [(t, p) for t, p in KEY_METRICS if any(lookup(r, p) is not None for r in results)]
+
+
+def summarize(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[dict[str, str]]:
+    """One row per (controller, estimator): outcomes and mean ± std of the key metrics."""
+    every = [r for rs in groups.values() for r in rs]
+    cols = used_columns(every)
+    rows = []
+    for (controller, estimator), results in groups.items():
+        crashed = sum(r["outcome"] != "ok" for r in results)
+        row = {
+            "controller": controller,
+            "estimator": estimator,
+            "runs": str(len(results)),
+            "not ok": str(crashed),
+        }
+        for title, path in cols:
+            row[title] = _fmt([lookup(r, path) for r in results])
+        rows.append(row)
+    return rows
+
+
+def format_rows(rows: list[dict[str, str]]) -> str:
+    if not rows:
+        return "(no runs)"
+    keys = list(rows[0])
+    widths = {k: max(len(k), *(len(r[k]) for r in rows)) for k in keys}
+    line = "  ".join(k.ljust(widths[k]) for k in keys)
+    out = [line, "  ".join("-" * widths[k] for k in keys)]
+    out += ["  ".join(r[k].ljust(widths[k]) for k in keys) for r in rows]
+    return "\n".join(out)
+
+
+def format_run(result: dict[str, Any]) -> str:
+    """A few lines about one run."""
+    head = (
+        f"{result['scenario']}  controller={result['controller']}  estimator={result['estimator']}"
+        f"  seed={result['seed']}  outcome={result['outcome']}"
+    )
+    if result["outcome"] != "ok":
+        head += f" at {result['outcome_time_s']:.2f} s ({result['outcome_cause']})"
+    lines = [head]
+    for title, path in used_columns([result]):
+        lines.append(f"  {title:<18} {_fmt([lookup(result, path)])}")
+    return "\n".join(lines)

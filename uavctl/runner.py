@@ -1,0 +1,85 @@
+"""Run one flight into its own directory: result.json, flight.npz and flight.rrd, each written atomically."""
+
+from __future__ import annotations
+
+import platform
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+from uavctl.atomic import write_json
+from uavctl.flight import Flight
+from uavctl.flightlog import FlightLog
+from uavctl.metrics import flight_metrics
+from uavctl.scenario import Scenario
+
+PACKAGES = ("uavctl", "mujoco", "numpy", "filterpy", "rerun-sdk", "pydantic", "scipy")
+
+
+def package_versions() -> dict[str, str]:
+    versions = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+def result_dict(scn: Scenario, log: FlightLog, scenario_file: str | None) -> dict[str, Any]:
+    """The content of result.json for a finished flight."""
+    return {
+        "scenario": scn.name,
+        "scenario_file": scenario_file,
+        "controller": log.controller,
+        "estimator": log.estimator,
+        "estimator_is_truth": log.estimator == "truth" or scn.estimator.attitude == "truth",
+        "seed": log.seed,
+        "duration_s": scn.duration_s,
+        "outcome": log.outcome,
+        "outcome_time_s": log.outcome_time_s,
+        "outcome_cause": log.outcome_cause,
+        "metrics": flight_metrics(log),
+        "provenance": {"scenario_sha256": scn.source_hash, "versions": package_versions()},
+        "files": {"timeseries": "flight.npz", "recording": "flight.rrd"},
+    }
+
+
+def run_to_dir(
+    scn: Scenario,
+    out_dir: Path,
+    controller: str | None = None,
+    estimator: str | None = None,
+    seed: int | None = None,
+    recording: bool = True,
+    live: bool = False,
+    scenario_file: str | None = None,
+) -> dict[str, Any]:
+    """Fly once and write the run directory; returns the result dict (also in result.json, written last)."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    flight = Flight(scn, controller, estimator, seed)
+    stream = None
+    if live:
+        from uavctl.recording import LiveStream
+
+        def sink_factory(log: FlightLog):
+            nonlocal stream
+            stream = LiveStream(log)
+            return stream.send
+
+        log = flight.run(sink_factory)
+        if stream is not None:
+            stream.close()
+    else:
+        log = flight.run()
+    log.save_npz(out_dir / "flight.npz")
+    result = result_dict(scn, log, scenario_file)
+    if recording:
+        from uavctl.recording import write_recording
+
+        write_recording(log, out_dir / "flight.rrd", recording_id=f"{scn.name}-{log.controller}-{log.seed}")
+    else:
+        result["files"]["recording"] = None
+    write_json(out_dir / "result.json", result)
+    return result

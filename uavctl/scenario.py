@@ -1,0 +1,345 @@
+"""Scenario files: YAML (safe_load only) -> a frozen, validated `Scenario`.
+
+Unknown keys, wrong types, out-of-range values and rates that do not divide the physics rate are
+errors that name the file, the key path (`interference[2].start_s`), the bad value and what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import re
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, Field, ValidationError, model_validator
+
+from uavctl.config import RatesConfig, Strict
+from uavctl.control.gains import (
+    AdrcGains,
+    HeightGains,
+    LinearAdrcGains,
+    PidAttitudeGains,
+    PositionGains,
+    load_tuned_gains,
+)
+from uavctl.disturbances import DisturbancesConfig
+from uavctl.estimation.altitude_ekf import EkfConfig
+from uavctl.estimation.attitude import AhrsConfig
+from uavctl.estimation.complementary import ComplementaryConfig
+from uavctl.estimation.horizontal import HorizontalConfig
+from uavctl.interference import InterferenceEvent
+from uavctl.sensors import SensorsConfig
+
+ATTITUDE_CONTROLLERS = ("adrc", "ladrc", "pid")
+ESTIMATORS = ("ekf", "complementary", "raw", "truth")
+NonNeg = Annotated[float, Field(ge=0.0)]
+
+
+class ScenarioError(ValueError):
+    """A scenario file that cannot be used; the message names the file and the key path."""
+
+
+def _tuned(key: str):
+    return lambda: load_tuned_gains()[key]
+
+
+class VehicleConfig(Strict):
+    """Which airframe, and where it starts.
+
+    model: MJCF scene file, absolute or relative to the package's models/ folder.
+    start_pos_m: world position of the body origin at t = 0, m (z ignored when start_on_ground).
+    start_on_ground: rest on the legs with the motors off (take-off scenarios).
+    start_yaw_deg: initial heading, deg, [-180, 180].
+    crash_tilt_deg: tilt beyond which the flight counts as crashed, deg, (10, 180].
+    crash_impact_speed_mps: ground contact faster than this is a crash, m/s, > 0.
+    """
+
+    model: str = "scene.xml"
+    start_pos_m: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    start_on_ground: bool = False
+    start_yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+    crash_tilt_deg: Annotated[float, Field(gt=10.0, le=180.0)] = 80.0
+    crash_impact_speed_mps: Annotated[float, Field(gt=0.0)] = 2.0
+
+
+class AltitudePoint(Strict):
+    """An altitude setpoint from time t_s (s, >= 0): z_m (m, world z of the body origin)."""
+
+    t_s: NonNeg
+    z_m: float
+
+
+class AttitudeStep(Strict):
+    """Attitude setpoints from time t_s (deg); an omitted angle keeps its previous value (0 at start)."""
+
+    t_s: NonNeg
+    roll_deg: Annotated[float, Field(ge=-45.0, le=45.0)] | None = None
+    pitch_deg: Annotated[float, Field(ge=-45.0, le=45.0)] | None = None
+    yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] | None = None
+
+
+class Waypoint(Strict):
+    """A cruise waypoint (world, m) and how long to hold there once reached (s)."""
+
+    x_m: float
+    y_m: float
+    z_m: float
+    hold_s: NonNeg = 0.0
+
+
+class SetpointsConfig(Strict):
+    """What the vehicle is asked to do.
+
+    altitude: altitude setpoints in time order; `altitude_interp` "step" holds each value, "linear"
+      ramps between points (a reference profile as the paper's Fig. 7).
+    attitude: attitude steps (the paper's Fig. 8 pitch step). Without waypoints the horizontal position
+      is not held: the attitude setpoints are flown as given.
+    waypoints: a cruise route; the position controller then sets roll and pitch, and the altitude follows
+      the waypoints' z. `acceptance_radius_m` (> 0) says when a waypoint is reached; `yaw` "hold" keeps the
+      start heading, "path" turns toward the next waypoint.
+    """
+
+    altitude: list[AltitudePoint] = Field(default_factory=lambda: [AltitudePoint(t_s=0.0, z_m=1.0)])
+    altitude_interp: Literal["step", "linear"] = "step"
+    attitude: list[AttitudeStep] = Field(default_factory=list)
+    waypoints: list[Waypoint] = Field(default_factory=list)
+    acceptance_radius_m: Annotated[float, Field(gt=0.0)] = 0.5
+    yaw: Literal["hold", "path"] = "hold"
+
+    @model_validator(mode="after")
+    def _ordered(self) -> SetpointsConfig:
+        for name in ("altitude", "attitude"):
+            times = [p.t_s for p in getattr(self, name)]
+            if times != sorted(times):
+                raise ValueError(f"{name}: times must be in increasing order, got {times}")
+        if not self.altitude:
+            raise ValueError("altitude: needs at least one point")
+        if self.waypoints and self.attitude:
+            raise ValueError("waypoints and attitude steps exclude each other (the route sets the attitude)")
+        return self
+
+
+class EstimatorConfig(Strict):
+    """Which altitude estimator closes the loop (all three run side by side for comparison).
+
+    kind: ekf | complementary | raw | truth ("truth" hands the controllers the true height and
+      attitude: only for isolating a controller, and labelled as such in every output).
+    attitude: ahrs | truth (the attitude estimate the controllers see).
+    """
+
+    kind: Literal["ekf", "complementary", "raw", "truth"] = "ekf"
+    attitude: Literal["ahrs", "truth"] = "ahrs"
+    ekf: EkfConfig = Field(default_factory=EkfConfig)
+    complementary: ComplementaryConfig = Field(default_factory=ComplementaryConfig)
+    ahrs: AhrsConfig = Field(default_factory=AhrsConfig)
+    horizontal: HorizontalConfig = Field(default_factory=HorizontalConfig)
+
+
+class ControllerConfig(Strict):
+    """Which attitude controller flies (adrc | ladrc | pid), and every controller's gains.
+
+    Defaults are the gains tools/tune.py found for the same nominal objective
+    (uavctl/control/tuned_gains.yaml).
+    """
+
+    attitude: Literal["adrc", "ladrc", "pid"] = "adrc"
+    adrc: AdrcGains = Field(default_factory=_tuned("adrc"))
+    ladrc: LinearAdrcGains = Field(default_factory=_tuned("ladrc"))
+    pid: PidAttitudeGains = Field(default_factory=_tuned("pid"))
+    height: HeightGains = Field(default_factory=_tuned("height"))
+    position: PositionGains = Field(default_factory=_tuned("position"))
+
+
+class Scenario(Strict):
+    """One flight: vehicle, rates, sensors, interference, disturbances, setpoints, estimator, controller."""
+
+    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
+    description: str = ""
+    duration_s: Annotated[float, Field(gt=0.0, le=3600.0)]
+    seed: Annotated[int, Field(ge=0)] = 0
+    vehicle: VehicleConfig = Field(default_factory=VehicleConfig)
+    rates_hz: RatesConfig = Field(default_factory=RatesConfig)
+    sensors: SensorsConfig = Field(default_factory=SensorsConfig)
+    interference: list[InterferenceEvent] = Field(default_factory=list)
+    disturbances: DisturbancesConfig = Field(default_factory=DisturbancesConfig)
+    setpoints: SetpointsConfig = Field(default_factory=SetpointsConfig)
+    estimator: EstimatorConfig = Field(default_factory=EstimatorConfig)
+    controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    source_hash: str = ""  # sha256 of the file and overrides it was loaded from (set by the loader)
+
+    @model_validator(mode="after")
+    def _rates_divide(self) -> Scenario:
+        for name in RatesConfig.model_fields:
+            if name != "physics":
+                self.rates_hz.period_ticks(name)
+        return self
+
+
+# --- loading -------------------------------------------------------------------------------------
+
+_INDEX = re.compile(r"^(\w+)\[(\d+)\]$")
+
+
+def apply_override(data: dict, path: str, value: Any) -> None:
+    """Set `value` at a dotted key path such as `controller.adrc.axis.k1` or `interference[0].duration_s`."""
+    parts = path.split(".")
+    node: Any = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        m = _INDEX.match(part)
+        key, index = (m.group(1), int(m.group(2))) if m else (part, None)
+        if not isinstance(node, dict):
+            raise ScenarioError(f"override {path}: '{'.'.join(parts[:i])}' is not a mapping")
+        if index is None:
+            if last:
+                node[key] = value
+            else:
+                node = node.setdefault(key, {})
+            continue
+        seq = node.get(key)
+        if not isinstance(seq, list) or index >= len(seq):
+            n = len(seq) if isinstance(seq, list) else 0
+            raise ScenarioError(f"override {path}: {key} has {n} entries, no index {index}")
+        if last:
+            seq[index] = value
+        else:
+            node = seq[index]
+
+
+def _loc_path(loc: tuple, raw: Any) -> str:
+    """`interference[2].start_s` from pydantic's loc, dropping discriminator tags it inserts."""
+    out = ""
+    node = raw
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+            node = node[part] if isinstance(node, list) and part < len(node) else None
+            continue
+        if isinstance(node, dict) and part not in node and node.get("kind") == part:
+            continue  # the tag of a discriminated union, not a key of the file
+        out += f".{part}" if out else str(part)
+        node = node.get(part) if isinstance(node, dict) else None
+    return out
+
+
+def _allowed_keys(loc: tuple, raw: Any) -> list[str]:
+    """The keys allowed where an unknown key was found (walking the models along `loc`)."""
+    model: type[BaseModel] | None = Scenario
+    node = raw
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            node = node[part] if isinstance(node, list) and part < len(node) else None
+            continue
+        if model is None:
+            return []
+        if isinstance(node, dict) and part not in node and node.get("kind") == part:
+            continue
+        field = model.model_fields.get(part)
+        node = node.get(part) if isinstance(node, dict) else None
+        model = _model_of(field.annotation if field else None, node)
+    return sorted(model.model_fields) if model else []
+
+
+def _model_of(annotation: Any, node: Any) -> type[BaseModel] | None:
+    """The BaseModel class an annotation refers to (through list[...], Optional, Annotated, unions)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()) or getattr(annotation, "__metadata__", ()):
+        found = _model_of(arg, node)
+        if found is None:
+            continue
+        kind_field = found.model_fields.get("kind")
+        if kind_field is not None and isinstance(node, dict):
+            allowed = getattr(kind_field.annotation, "__args__", ())
+            if node.get("kind") not in allowed:
+                continue
+        return found
+    origin = getattr(annotation, "__origin__", None)
+    return _model_of(origin, node) if origin not in (None, list, tuple, dict) else None
+
+
+def format_validation_error(source: str, exc: ValidationError, raw: Any) -> str:
+    """One line per problem: file: key.path: what is wrong (got value; allowed ...)."""
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        path = _loc_path(loc, raw) or "(top level)"
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            allowed = _allowed_keys(loc, raw)
+            msg = f"unknown key; allowed keys: {', '.join(allowed)}" if allowed else "unknown key"
+        elif "input" in err and err["type"] != "missing":
+            msg = f"{msg} (got {err['input']!r})"
+        lines.append(f"{source}: {path}: {msg}")
+    return "\n".join(lines)
+
+
+def scenario_from_dict(data: Any, source: str = "<scenario>", source_hash: str = "") -> Scenario:
+    """Validate a mapping as a Scenario; errors become one ScenarioError naming `source` and key paths."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: the top level must be a mapping of keys, got {type(data).__name__}")
+    data = dict(data)
+    data.pop("source_hash", None)
+    try:
+        return Scenario.model_validate({**data, "source_hash": source_hash})
+    except ValidationError as exc:
+        raise ScenarioError(format_validation_error(source, exc, data)) from None
+    except ValueError as exc:  # a rate check or a validator outside pydantic's wrapping
+        raise ScenarioError(f"{source}: {exc}") from None
+
+
+def load_scenario(path: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    """Read and validate a scenario file, after applying dotted-path `overrides` (batch sweeps)."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ScenarioError(f"{p}: cannot read the scenario file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f"{p}: not valid YAML: {exc}") from None
+    data = copy.deepcopy(data)
+    for key, value in (overrides or {}).items():
+        if not isinstance(data, dict):
+            break
+        apply_override(data, key, value)
+    digest = hashlib.sha256(text.encode("utf-8"))
+    if overrides:
+        digest.update(json.dumps(overrides, sort_keys=True, default=str).encode("utf-8"))
+    return scenario_from_dict(data, str(p), digest.hexdigest())
+
+
+# --- setpoint schedules ----------------------------------------------------------------------------
+
+
+def altitude_at(sp: SetpointsConfig, t_s: float) -> float:
+    """Altitude setpoint (m) at time t."""
+    pts = sp.altitude
+    if t_s <= pts[0].t_s:
+        return pts[0].z_m
+    for a, b in itertools.pairwise(pts):
+        if t_s < b.t_s:
+            if sp.altitude_interp == "linear":
+                return a.z_m + (b.z_m - a.z_m) * (t_s - a.t_s) / (b.t_s - a.t_s)
+            return a.z_m
+    return pts[-1].z_m
+
+
+def attitude_schedule(
+    sp: SetpointsConfig, start_yaw_rad: float = 0.0
+) -> list[tuple[float, tuple[float, float, float]]]:
+    """(t_s, (roll, pitch, yaw) rad) from each attitude step on, with omitted angles carried over."""
+    current = [0.0, 0.0, start_yaw_rad]
+    out = []
+    for step in sp.attitude:
+        for i, v in enumerate((step.roll_deg, step.pitch_deg, step.yaw_deg)):
+            if v is not None:
+                current[i] = math.radians(v)
+        out.append((step.t_s, (current[0], current[1], current[2])))
+    return out

@@ -1,0 +1,510 @@
+"""Sensors: the plant's true readings -> noisy, quantized, delayed samples, through the interference layer.
+
+Each sensor samples at its own rate (an integer number of physics ticks), adds its own errors
+(turn-on bias, bias random walk, white noise, drift, quantization; numbers and sources in
+docs/sensors.md), applies the interference events active at the sample tick, and hands the sample
+to a delay line that delivers it `latency_s` later. `SensorSuite.poll(k)` returns what arrives at
+tick k. Only this module and the plant read the true state.
+
+Hot path: `poll` runs at up to 500 Hz, so every noise process is pre-drawn in blocks
+(uavctl/noise.py), the per-sample math is on Python floats, and no pydantic object is touched.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Annotated, Protocol
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from uavctl.config import RatesConfig, Strict
+from uavctl.interference import Effects, InterferenceEvent, StreamInterference, split_by_stream, whole_ticks
+from uavctl.interference import windows as event_windows
+from uavctl.messages import BaroSample, GnssSample, ImuSample, MagSample, Measurements, RangeSample
+from uavctl.noise import (
+    BiasedWhite,
+    GaussMarkov,
+    StandardNormals,
+    random_walk_step,
+    white_sigma,
+)
+from uavctl.rng import stream
+
+G0 = 9.80665  # m/s², standard gravity (the unit "g" of IMU datasheets)
+Latency = Annotated[float, Field(ge=0.0, le=1.0)]
+NonNeg = Annotated[float, Field(ge=0.0)]
+
+
+class PlantReadings(Protocol):
+    """What the sensors read from the plant (uavctl.plant.Plant provides it)."""
+
+    physics_hz: int
+
+    @property
+    def pos_w(self) -> np.ndarray: ...
+    @property
+    def specific_force_b(self) -> np.ndarray: ...
+    @property
+    def gyro_b(self) -> np.ndarray: ...
+    @property
+    def mag_b(self) -> np.ndarray: ...
+    @property
+    def range_m(self) -> float: ...
+
+
+# --- configuration -------------------------------------------------------------------------------
+
+
+class ImuConfig(Strict):
+    """Accelerometer and gyro (body frame), the IMU of the flight controller.
+
+    accel_noise_density: white noise, m/s²/√Hz, [0, 1]; σ per sample = density·√rate.
+    accel_turn_on_bias_sigma: 1-σ of the bias drawn once per run, per axis, m/s², [0, 5].
+    accel_bias_random_walk: bias random walk, m/s³/√Hz, [0, 1] (bias σ grows as density·√t).
+    accel_lsb: quantization step, m/s², [0, 1]; 0 = none. Default: MPU-6000/9250 at ±16 g, 1/2048 g.
+    gyro_noise_density: rad/s/√Hz, [0, 1]. gyro_turn_on_bias_sigma: rad/s, [0, 1].
+    gyro_bias_random_walk: rad/s²/√Hz, [0, 1]. gyro_lsb: rad/s, [0, 1]; MPU-6000/9250 at ±2000 °/s.
+    latency_s: s, [0, 1], a whole number of physics ticks.
+    """
+
+    accel_noise_density: Annotated[float, Field(ge=0.0, le=1.0)] = 4.0e-3
+    accel_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=5.0)] = 0.196
+    accel_bias_random_walk: Annotated[float, Field(ge=0.0, le=1.0)] = 6.0e-3
+    accel_lsb: Annotated[float, Field(ge=0.0, le=1.0)] = G0 / 2048.0
+    gyro_noise_density: Annotated[float, Field(ge=0.0, le=1.0)] = 3.394e-4
+    gyro_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=1.0)] = 8.727e-3
+    gyro_bias_random_walk: Annotated[float, Field(ge=0.0, le=1.0)] = 3.879e-5
+    gyro_lsb: Annotated[float, Field(ge=0.0, le=1.0)] = math.radians(1.0) / 16.4
+    latency_s: Latency = 0.0
+
+
+class MagConfig(Strict):
+    """Magnetometer, body frame, in the unit of the model's `magnetic` option (gauss in models/scene.xml).
+
+    noise_density: unit/√Hz, [0, 1]. turn_on_bias_sigma: unit, [0, 1] (0: the Gazebo PX4 model has none).
+    bias_random_walk: unit/s/√Hz, [0, 1]. latency_s: s, [0, 1], whole physics ticks.
+    """
+
+    noise_density: Annotated[float, Field(ge=0.0, le=1.0)] = 4.0e-4
+    turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    bias_random_walk: Annotated[float, Field(ge=0.0, le=1.0)] = 6.4e-6
+    latency_s: Latency = 0.0
+
+
+class BaroConfig(Strict):
+    """Barometer (MS5611): ISA pressure of the true height, errors in pressure, back to a height.
+
+    noise_pa: white noise per sample (per conversion), Pa, [0, 1000]; 3.6 Pa is 0.30 m at sea level.
+    lsb_pa: pressure resolution, Pa, [0, 100]; 0 = none (MS5611 reports 0.01 mbar = 1 Pa).
+    drift_sigma_pa: Gauss–Markov drift, stationary 1-σ, Pa, [0, 1e4]; starts at 0 at t = 0.
+    drift_tau_s: its correlation time, s, (0, 1e6].
+    drift_ramp_pa_s: a steady drift on top (warming up), Pa/s, [-100, 100].
+    site_altitude_m: altitude of the world origin above mean sea level, m, [-400, 8000].
+    latency_s: s, [0, 1], whole physics ticks.
+    """
+
+    noise_pa: Annotated[float, Field(ge=0.0, le=1000.0)] = 3.6
+    lsb_pa: Annotated[float, Field(ge=0.0, le=100.0)] = 1.0
+    drift_sigma_pa: Annotated[float, Field(ge=0.0, le=1e4)] = 6.0
+    drift_tau_s: Annotated[float, Field(gt=0.0, le=1e6)] = 600.0
+    drift_ramp_pa_s: Annotated[float, Field(ge=-100.0, le=100.0)] = 0.0
+    site_altitude_m: Annotated[float, Field(ge=-400.0, le=8000.0)] = 0.0
+    latency_s: Latency = 0.0
+
+
+class RtkConfig(Strict):
+    """RTK receiver: world position of the body origin; on fix loss, m-level GNSS or nothing.
+
+    sigma_h_m, sigma_v_m: RTK-fixed white noise per sample, horizontal (each axis) and vertical, m, [0, 10].
+    gnss_sigma_h_m, gnss_sigma_v_m: standalone GNSS error, 1-σ, m, [0, 100]; a Gauss–Markov process
+      with correlation time gnss_tau_s (s, (0, 1e5]) that runs all the time and shows on fix loss.
+    latency_s: s, [0, 1], whole physics ticks.
+    """
+
+    sigma_h_m: Annotated[float, Field(ge=0.0, le=10.0)] = 0.01
+    sigma_v_m: Annotated[float, Field(ge=0.0, le=10.0)] = 0.02
+    gnss_sigma_h_m: Annotated[float, Field(ge=0.0, le=100.0)] = 1.0
+    gnss_sigma_v_m: Annotated[float, Field(ge=0.0, le=100.0)] = 1.5
+    gnss_tau_s: Annotated[float, Field(gt=0.0, le=1e5)] = 60.0
+    latency_s: Latency = 0.11
+
+
+class UltrasonicConfig(Strict):
+    """Ultrasonic rangefinder (HC-SR04) on MuJoCo's rangefinder along body −z.
+
+    sigma_m: white noise per sample, m, [0, 1]; sigma_rel: plus this fraction of the range, [0, 1].
+    min_m, max_m: valid window, m, (0, 20]; a reading outside it, or no echo, gives no sample.
+    latency_s: s, [0, 1], whole physics ticks.
+    """
+
+    sigma_m: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
+    sigma_rel: Annotated[float, Field(ge=0.0, le=1.0)] = 0.01
+    min_m: Annotated[float, Field(gt=0.0, le=20.0)] = 0.2
+    max_m: Annotated[float, Field(gt=0.0, le=20.0)] = 4.0
+    latency_s: Latency = 0.01
+
+    @model_validator(mode="after")
+    def _window_ordered(self) -> UltrasonicConfig:
+        if self.max_m <= self.min_m:
+            raise ValueError(f"max_m: {self.max_m} m must exceed min_m {self.min_m} m")
+        return self
+
+
+class SensorsConfig(Strict):
+    """One block per sensor (rates are in `rates_hz`)."""
+
+    imu: ImuConfig = Field(default_factory=ImuConfig)
+    mag: MagConfig = Field(default_factory=MagConfig)
+    baro: BaroConfig = Field(default_factory=BaroConfig)
+    rtk: RtkConfig = Field(default_factory=RtkConfig)
+    ultrasonic: UltrasonicConfig = Field(default_factory=UltrasonicConfig)
+
+
+# --- ISA barometric model ------------------------------------------------------------------------
+
+ISA_P0_PA = 101325.0  # sea-level pressure
+ISA_T0_K = 288.15  # sea-level temperature
+ISA_LAPSE_K_M = 0.0065  # troposphere lapse rate
+ISA_EXP = G0 * 0.0289644 / (8.31447 * ISA_LAPSE_K_M)  # g0·M/(R·L) = 5.2559
+
+
+def isa_pressure_pa(alt_m: float) -> float:
+    """ISA troposphere: p = p0·(1 − L·h/T0)^(g0·M/(R·L)), h above mean sea level."""
+    return ISA_P0_PA * (1.0 - ISA_LAPSE_K_M * alt_m / ISA_T0_K) ** ISA_EXP
+
+
+def isa_altitude_m(p_pa: float) -> float:
+    """Inverse of isa_pressure_pa: h = (T0/L)·(1 − (p/p0)^(1/exp))."""
+    return ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (p_pa / ISA_P0_PA) ** (1.0 / ISA_EXP))
+
+
+# --- the sensors ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Timing:
+    """A sensor's sample period and latency (physics ticks), its interference and the tick length."""
+
+    period: int
+    latency: int
+    itf: StreamInterference
+    dt_s: float
+
+
+class _Sensor:
+    """Sampling at a period, interference at the sample tick, stuck-value hold, and the delay line.
+
+    Subclasses implement `_measure(t, fx)` (read the truth, advance their noise processes every
+    sample, apply the effects' scale and offset; a list of values, or None if the sensor gives
+    nothing) and `_message(t, values)` (the message, or None).
+    """
+
+    def __init__(self, plant: PlantReadings, timing: Timing) -> None:
+        self._plant = plant
+        self.period = timing.period
+        self.latency = timing.latency
+        self._itf = timing.itf
+        self._dt = timing.dt_s
+        self._held: list[float] | None = None
+        self._queue: list[tuple[int, object]] = []  # (due tick, message), in sample order
+        self._next_due = math.inf
+        self._next_sample = 0
+        self.next_k = 0  # the first tick at which poll has anything to do
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+        raise NotImplementedError
+
+    def _message(self, t: float, values: list[float]) -> object | None:
+        raise NotImplementedError
+
+    def _sample(self, k: int) -> tuple[object | None, int]:
+        t = k * self._dt
+        if not self._itf.covers(k):
+            values = self._measure(t, None)
+            if values is None:
+                return None, 0
+            self._held = values
+            return self._message(t, values), 0
+        fx = self._itf.effects(k, t)
+        values = self._measure(t, fx)
+        held = self._held
+        if held is not None and True in fx.stuck:
+            if values is None:
+                values = list(held) if all(fx.stuck) else None
+            else:
+                values = [h if s else v for v, h, s in zip(values, held, fx.stuck, strict=True)]
+        if fx.dropped or values is None:
+            return None, 0
+        self._held = values
+        return self._message(t, values), fx.extra_ticks
+
+    def poll(self, k: int) -> object | None:
+        """The sample delivered at tick k, if any (taking a new sample when k is a sample tick).
+
+        A delay line: a sample taken at tick s arrives at s + latency (+ any delay event). When
+        several are due, the newest is delivered and older ones are dropped as stale (a receiver
+        keeps the latest), so samples never arrive out of order. Nothing happens before `next_k`.
+        """
+        if k >= self._next_sample:
+            period = self.period
+            self._next_sample = k - k % period + period
+            msg, extra = self._sample(k)
+            if msg is not None:
+                lat = self.latency + extra
+                if lat == 0 and not self._queue:  # the common path: nothing in the delay line
+                    self.next_k = self._next_sample
+                    return msg
+                self._queue.append((k + lat, msg))
+                if k + lat < self._next_due:
+                    self._next_due = k + lat
+        out = None
+        if k >= self._next_due:
+            q = self._queue
+            for i in range(len(q) - 1, -1, -1):
+                if q[i][0] <= k:
+                    out = q[i][1]
+                    del q[: i + 1]
+                    break
+            self._next_due = min((d for d, _ in q), default=math.inf)
+        self.next_k = min(self._next_sample, self._next_due)
+        return out
+
+
+class _Imu(_Sensor):
+    def __init__(self, plant: PlantReadings, cfg: ImuConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+        super().__init__(plant, timing)
+        self._noise = BiasedWhite(
+            stream(seed, "sensor.imu"),
+            white_sigma=[white_sigma(cfg.accel_noise_density, rate_hz)] * 3
+            + [white_sigma(cfg.gyro_noise_density, rate_hz)] * 3,
+            turn_on_sigma=[cfg.accel_turn_on_bias_sigma] * 3 + [cfg.gyro_turn_on_bias_sigma] * 3,
+            rw_step=[random_walk_step(cfg.accel_bias_random_walk, rate_hz)] * 3
+            + [random_walk_step(cfg.gyro_bias_random_walk, rate_hz)] * 3,
+        )
+        # quantization to the ADC's LSB; an LSB of 0 means none (q = 1, no rounding)
+        self._quantized = cfg.accel_lsb > 0.0 and cfg.gyro_lsb > 0.0
+        self._qa, self._qg = cfg.accel_lsb, cfg.gyro_lsb
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float]:
+        f = self._plant.specific_force_b.tolist()
+        g = self._plant.gyro_b.tolist()
+        e = self._noise.next()
+        qa, qg = self._qa, self._qg
+        if fx is None and self._quantized:  # the common path, unrolled
+            return [
+                round((f[0] + e[0]) / qa) * qa,
+                round((f[1] + e[1]) / qa) * qa,
+                round((f[2] + e[2]) / qa) * qa,
+                round((g[0] + e[3]) / qg) * qg,
+                round((g[1] + e[4]) / qg) * qg,
+                round((g[2] + e[5]) / qg) * qg,
+            ]
+        truth = f + g
+        if fx is None:
+            x = [tr + ei for tr, ei in zip(truth, e, strict=True)]
+        else:
+            o, s = fx.offset, fx.scale
+            bias, white = self._noise.bias_now(), self._noise.white_now()
+            x = [tr + o[i] + bias[i] + s[i] * white[i] for i, tr in enumerate(truth)]
+        a = [round(v / qa) * qa for v in x[:3]] if qa > 0.0 else x[:3]
+        return a + ([round(v / qg) * qg for v in x[3:]] if qg > 0.0 else x[3:])
+
+    def _message(self, t: float, values: list[float]) -> ImuSample:
+        v = np.array(values)
+        return ImuSample(t, v[:3], v[3:])
+
+
+class _Mag(_Sensor):
+    def __init__(self, plant: PlantReadings, cfg: MagConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+        super().__init__(plant, timing)
+        self._noise = BiasedWhite(
+            stream(seed, "sensor.mag"),
+            white_sigma=[white_sigma(cfg.noise_density, rate_hz)] * 3,
+            turn_on_sigma=[cfg.turn_on_bias_sigma] * 3,
+            rw_step=[random_walk_step(cfg.bias_random_walk, rate_hz)] * 3,
+        )
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float]:
+        truth = self._plant.mag_b.tolist()
+        e = self._noise.next()
+        if fx is None:
+            return [truth[0] + e[0], truth[1] + e[1], truth[2] + e[2]]
+        bias, white = self._noise.bias_now(), self._noise.white_now()
+        return [
+            x + o + b + s * w for x, o, b, s, w in zip(truth, fx.offset, bias, fx.scale, white, strict=True)
+        ]
+
+    def _message(self, t: float, values: list[float]) -> MagSample:
+        return MagSample(t, np.array(values))
+
+
+class _Baro(_Sensor):
+    """Height -> ISA pressure; white noise, drift and quantization in pressure; pressure -> height.
+
+    The height is referenced so that the clean reading is the true world z: h = H_isa(p) − site
+    altitude, which at t = 0 (drift 0) reads the start height.
+    """
+
+    def __init__(
+        self, plant: PlantReadings, cfg: BaroConfig, rate_hz: int, seed: int, timing: Timing
+    ) -> None:
+        super().__init__(plant, timing)
+        self._site = cfg.site_altitude_m
+        self._sigma = cfg.noise_pa
+        self._ramp = cfg.drift_ramp_pa_s
+        self._white = StandardNormals(stream(seed, "sensor.baro.white"), 1)
+        self._drift = GaussMarkov(
+            stream(seed, "sensor.baro.drift"), [cfg.drift_sigma_pa], cfg.drift_tau_s, rate_hz
+        )
+        self._lsb = cfg.lsb_pa
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float]:
+        z = float(self._plant.pos_w[2])
+        w = self._white.next()[0] * self._sigma
+        drift = self._drift.next()[0] + self._ramp * t
+        if fx is not None:
+            z += fx.offset[0]
+            w *= fx.scale[0]
+        p = isa_pressure_pa(z + self._site) + drift + w
+        if self._lsb > 0.0:
+            p = round(p / self._lsb) * self._lsb
+        return [isa_altitude_m(p) - self._site]
+
+    def _message(self, t: float, values: list[float]) -> BaroSample:
+        return BaroSample(t, values[0])
+
+
+class _Rtk(_Sensor):
+    """RTK-fixed: truth + white noise; on fix loss, truth + the standalone GNSS error (or nothing)."""
+
+    def __init__(self, plant: PlantReadings, cfg: RtkConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+        super().__init__(plant, timing)
+        self._cfg = cfg
+        self._sig_rtk = (cfg.sigma_h_m, cfg.sigma_h_m, cfg.sigma_v_m)
+        self._white = StandardNormals(stream(seed, "sensor.rtk.white"), 3)
+        self._gnss = GaussMarkov(
+            stream(seed, "sensor.rtk.gnss"),
+            [cfg.gnss_sigma_h_m, cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m],
+            cfg.gnss_tau_s,
+            rate_hz,
+            start="stationary",
+        )
+        self._fix = "rtk_fixed"
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+        pos = self._plant.pos_w.tolist()
+        w = self._white.next()
+        gnss = self._gnss.next()
+        mode = fx.fix if fx is not None else None
+        if mode == "none":
+            return None
+        if mode == "gnss":
+            self._fix = "gnss"
+            err = gnss
+        else:
+            self._fix = "rtk_fixed"
+            err = [s * wi for s, wi in zip(self._sig_rtk, w, strict=True)]
+        if fx is None:
+            return [p + e for p, e in zip(pos, err, strict=True)]
+        return [p + o + s * e for p, o, s, e in zip(pos, fx.offset, fx.scale, err, strict=True)]
+
+    def _message(self, t: float, values: list[float]) -> GnssSample:
+        c = self._cfg
+        if self._fix == "gnss":
+            return GnssSample(t, np.array(values), "gnss", c.gnss_sigma_h_m, c.gnss_sigma_v_m)
+        return GnssSample(t, np.array(values), "rtk_fixed", c.sigma_h_m, c.sigma_v_m)
+
+
+class _Ultrasonic(_Sensor):
+    """Range along body −z with σ = sigma_m + sigma_rel·range; no echo or out of window gives nothing."""
+
+    def __init__(
+        self, plant: PlantReadings, cfg: UltrasonicConfig, rate_hz: int, seed: int, timing: Timing
+    ) -> None:
+        super().__init__(plant, timing)
+        self._cfg = cfg
+        self._white = StandardNormals(stream(seed, "sensor.ultrasonic"), 1)
+
+    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+        r = self._plant.range_m
+        w = self._white.next()[0]
+        if r < 0.0:  # MuJoCo's rangefinder: -1 = no echo
+            return None
+        c = self._cfg
+        if fx is not None:
+            r += fx.offset[0]
+            w *= fx.scale[0]
+        return [r + (c.sigma_m + c.sigma_rel * r) * w]
+
+    def _message(self, t: float, values: list[float]) -> RangeSample | None:
+        r = values[0]
+        if not self._cfg.min_m <= r <= self._cfg.max_m:
+            return None
+        return RangeSample(t, r)
+
+
+_EMPTY = Measurements()
+
+
+class SensorSuite:
+    """All sensors of the vehicle; `poll(k)` at physics tick k returns the samples delivered then.
+
+    The loop may call `poll` every tick, or only when k % tick_divisor == 0 (tick_divisor is the gcd
+    of every sample period and latency in ticks, so no sample or delivery falls in between).
+    """
+
+    def __init__(
+        self,
+        plant: PlantReadings,
+        config: SensorsConfig,
+        rates: RatesConfig,
+        events: Sequence[InterferenceEvent],
+        seed: int,
+    ) -> None:
+        hz = int(plant.physics_hz)
+        if rates.physics != hz:
+            raise ValueError(
+                f"rates_hz.physics: {rates.physics} Hz, but the model timestep gives {hz} Hz (allowed: {hz})"
+            )
+        self._events = list(events)
+        itf = split_by_stream(self._events, seed, hz)
+        dt = 1.0 / hz
+
+        def timing(name: str, rate_name: str, latency_s: float) -> Timing:
+            latency = whole_ticks(latency_s, hz, f"sensors.{name}.latency_s")
+            return Timing(rates.period_ticks(rate_name), latency, itf[name], dt)
+
+        c = config
+        self._imu = _Imu(plant, c.imu, rates.imu, seed, timing("imu", "imu", c.imu.latency_s))
+        self._mag = _Mag(plant, c.mag, rates.mag, seed, timing("mag", "mag", c.mag.latency_s))
+        self._baro = _Baro(plant, c.baro, rates.baro, seed, timing("baro", "baro", c.baro.latency_s))
+        self._rtk = _Rtk(plant, c.rtk, rates.gnss, seed, timing("rtk", "gnss", c.rtk.latency_s))
+        self._range = _Ultrasonic(
+            plant,
+            c.ultrasonic,
+            rates.ultrasonic,
+            seed,
+            timing("ultrasonic", "ultrasonic", c.ultrasonic.latency_s),
+        )
+        sensors = (self._imu, self._mag, self._baro, self._rtk, self._range)
+        ticks = [s.period for s in sensors] + [s.latency for s in sensors]
+        ticks += [d for s in itf.values() for d in s.delay_ticks]
+        self.tick_divisor = math.gcd(*ticks)
+
+    def poll(self, k: int) -> Measurements:
+        """The samples delivered at physics tick k (None where nothing is due or the sample is lost)."""
+        imu = self._imu.poll(k) if k >= self._imu.next_k else None
+        mag = self._mag.poll(k) if k >= self._mag.next_k else None
+        baro = self._baro.poll(k) if k >= self._baro.next_k else None
+        gnss = self._rtk.poll(k) if k >= self._rtk.next_k else None
+        rng = self._range.poll(k) if k >= self._range.next_k else None
+        if imu is None and mag is None and baro is None and gnss is None and rng is None:
+            return _EMPTY
+        return Measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
+
+    def windows(self) -> list[tuple[str, str, float, float]]:
+        """(kind, target, start_s, end_s) of every interference event, for the flight log."""
+        return event_windows(self._events)
