@@ -11,8 +11,9 @@ setpoints:
     - {x_m: 20.0, y_m: 0.0, z_m: 5.0}
     - {x_m: 20.0, y_m: 20.0, z_m: 5.0}
     - {x_m: 0.0, y_m: 20.0, z_m: 5.0}
-    - {x_m: 0.0, y_m: 0.0, z_m: 5.0, hold_s: 5.0}
+    - {x_m: 0.0, y_m: 0.0, z_m: 5.0}
   acceptance_radius_m: 1.0
+  hold_s: 1.0
   yaw: hold
 interference:
   - {kind: rtk_fix_loss, target: rtk, start_s: 15.0, duration_s: 15.0, mode: gnss}

@@ -7,6 +7,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -19,10 +20,13 @@ from uavctl.estimation import (
     ComplementaryConfig,
     ComplementaryFilter,
     EkfConfig,
+    RangeToHeight,
     make_altitude_estimator,
+    make_altitude_estimators,
 )
 from uavctl.estimation.altitude_ekf import AltitudeFilter
-from uavctl.messages import AltitudeEstimate, HeightSample
+from uavctl.estimation.heights import ReferenceConfig, ReferenceSelector, from_baro, from_gnss
+from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, RangeSample
 
 DT = 0.01  # s, estimator step (100 Hz)
 CFG = EkfConfig()
@@ -307,7 +311,7 @@ def _hover_noise(est, seeds: range) -> float:
 
 
 def _ramp_lag(est, seeds: range) -> float:
-    """The shift τ minimising the RMS of z_est(t) − z_true(t − τ) over a 1 m/s climb (cross-correlation lag)."""
+    """The lag: the shift τ minimising the RMS of z_est(t) − z_true(t − τ) over a 1 m/s climb."""
     prof = smooth_profile([(0, 1.0), (5, 1.0), (10, 6.0), (15, 6.0)], blend_s=0.5)
     lags = np.arange(-0.3, 1.5, DT)
     cost = np.zeros_like(lags)
@@ -402,7 +406,7 @@ def test_one_step_is_fast() -> None:
 def test_config_errors_name_the_field() -> None:
     with pytest.raises(ValidationError, match="gate_sigma"):
         EkfConfig(gate_sigma=-1.0)
-    with pytest.raises(ValidationError, match="reference.source_timeout_s"):
+    with pytest.raises(ValidationError, match=r"reference\.source_timeout_s"):
         EkfConfig.model_validate({"reference": {"source_timeout_s": 0}})
     with pytest.raises(ValidationError, match="jerk_psd"):
         EkfConfig.model_validate({"jerk_psd": "1"})
@@ -417,3 +421,44 @@ def test_factory_builds_each_kind_and_rejects_others() -> None:
         make_altitude_estimator("kalman")
     with pytest.raises(TypeError, match="EkfConfig"):
         make_altitude_estimator("ekf", ComplementaryConfig())
+    cfg = SimpleNamespace(ekf=EkfConfig(gate_sigma=3.0), complementary=ComplementaryConfig(tau_s=2.0))
+    all3 = make_altitude_estimators(cfg, 4.0)
+    assert sorted(all3) == ["complementary", "ekf", "raw"]
+    assert all(e.estimate().z_m == 4.0 for e in all3.values())
+    assert all3["ekf"].config.gate_sigma == 3.0 and all3["complementary"].config.tau_s == 2.0
+
+
+# --- height observations ---------------------------------------------------------------------------
+
+
+def test_range_to_height_over_flat_ground() -> None:
+    # GIVEN the model's sonar 6 cm below the body origin, the body 1.5 m up, tilted
+    site_z, z_true = -0.06, 1.5
+    for roll, pitch in [(0.0, 0.0), (0.2, -0.1), (-0.3, 0.25)]:
+        cc = math.cos(roll) * math.cos(pitch)
+        rng_m = (z_true + site_z * cc) / cc  # the site is at z + site_z·cosφcosθ; the ray slants by 1/cc
+        h = RangeToHeight(site_z)(RangeSample(0.0, rng_m), np.array([roll, pitch, 0.7]))
+        assert h.source == "ultrasonic"
+        assert h.z_m == pytest.approx(z_true, abs=1e-12)
+        assert h.sigma_m == pytest.approx((0.01 + 0.01 * rng_m) * cc)
+
+
+def test_gnss_and_baro_observations() -> None:
+    pos = np.array([1.0, 2.0, 3.5])
+    assert from_gnss(GnssSample(1.0, pos, "rtk_fixed", 0.01, 0.02)) == HeightSample(1.0, "rtk", 3.5, 0.02)
+    assert from_gnss(GnssSample(1.0, pos, "gnss", 1.0, 1.5)) == HeightSample(1.0, "gnss", 3.5, 1.5)
+    assert from_gnss(GnssSample(1.0, pos, "none", 9.0, 9.0)) is None
+    assert from_baro(BaroSample(2.0, 4.2)) == HeightSample(2.0, "baro", 4.2, 0.3)
+
+
+def test_reference_priority_timeout_and_ultrasonic_ceiling() -> None:
+    sel = ReferenceSelector(ReferenceConfig())
+    for s in (HeightSample(0.0, "baro", 2.0, 0.3), HeightSample(0.0, "rtk", 2.0, 0.02)):
+        sel.note(s)
+    assert sel.active(0.1) == "rtk"
+    assert sel.active(0.1, {"ultrasonic": True, "rtk": False, "baro": True, "gnss": True}) == "baro"
+    sel.note(HeightSample(0.2, "ultrasonic", 2.0, 0.03))
+    assert sel.active(0.2) == "ultrasonic"
+    sel.note(HeightSample(0.3, "ultrasonic", 3.6, 0.05))  # above the 3.5 m ceiling
+    assert sel.active(0.3) == "rtk"
+    assert sel.active(0.55) == "none"  # every source older than the 0.5 s timeout

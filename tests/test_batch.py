@@ -309,14 +309,15 @@ def test_ctrl_c_cancels_pending_runs_and_keeps_what_finished(tmp_path, two_scena
 REAL_SWEEP = f"""\
 scenarios: [{SCENARIOS / 'paper_fig8_pitch_step.yaml'}, {SCENARIOS / 'paper_fig7_ekf_vs_complementary.yaml'}]
 controllers: [pid, adrc]
-seeds: 3
+seeds: {{seeds}}
 overrides: {{duration_s: {{duration}}}}
 recording: false
 """
 
 
-def real_sweep(tmp_path: Path, duration_s: float) -> Path:
-    return write_sweep(tmp_path / "real.yaml", REAL_SWEEP.replace("{duration}", str(duration_s)))
+def real_sweep(tmp_path: Path, duration_s: float, seeds: int = 3) -> Path:
+    text = REAL_SWEEP.replace("{duration}", str(duration_s)).replace("{seeds}", str(seeds))
+    return write_sweep(tmp_path / "real.yaml", text)
 
 
 def metrics_of(out: Path) -> dict[str, dict]:
@@ -331,19 +332,16 @@ def same_numbers(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(eq(a[k], b.get(k)) for k in a)
 
 
-@pytest.fixture(scope="module")
-def dask_scheduler():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
-        yield cluster.scheduler_address
-
-
-def _local_vs_dask(tmp_path: Path, scheduler: str, duration_s: float) -> None:
+def _local_vs_dask(tmp_path: Path, duration_s: float) -> None:
     spec = real_sweep(tmp_path, duration_s)
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert cli_main(["batch", str(spec), "--workers", "2", "--out", str(local), "--quiet"]) == 0
-    assert cli_main(["batch", str(spec), "--scheduler", scheduler, "--out", str(dask), "--quiet"]) == 0
+    distributed = pytest.importorskip("distributed")
+    # started after the local pool has run, so that its threads are not forked into the pool's workers
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        cmd = ["batch", str(spec), "--scheduler", cluster.scheduler_address, "--out", str(dask), "--quiet"]
+        assert cli_main(cmd) == 0
     a, b = metrics_of(local), metrics_of(dask)
     assert len(a) == 2 * 2 * 3
     assert all(r["status"] == "done" for r in batch.read_summary(local))
@@ -354,13 +352,16 @@ def _local_vs_dask(tmp_path: Path, scheduler: str, duration_s: float) -> None:
     assert len({json.dumps(m, sort_keys=True, default=str) for m in a.values()}) == len(a)
 
 
-def test_real_sweep_same_metrics_on_local_pool_and_dask(tmp_path, dask_scheduler):
-    _local_vs_dask(tmp_path, dask_scheduler, 2.0)
+def test_real_sweep_same_metrics_on_local_pool_and_dask(tmp_path):
+    _local_vs_dask(tmp_path, 2.0)
 
 
 @pytest.mark.slow
-def test_real_sweep_same_metrics_on_local_pool_and_dask_long_flights(tmp_path, dask_scheduler):
-    _local_vs_dask(tmp_path, dask_scheduler, 8.0)
+def test_real_sweep_same_metrics_on_local_pool_and_dask_long_flights(tmp_path):
+    _local_vs_dask(tmp_path, 8.0)
+
+
+KILL_SEEDS = 6  # 2 scenarios x 2 controllers x 6 seeds: enough runs to stop a batch partway
 
 
 def _wait_for_rows(summary: Path, n: int, proc: subprocess.Popen, timeout_s: float = 60.0) -> int:
@@ -381,7 +382,7 @@ def _start(spec: Path, out: Path, *extra: str) -> subprocess.Popen:
 
 
 def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
-    spec = real_sweep(tmp_path, 3.0)
+    spec = real_sweep(tmp_path, 3.0, seeds=KILL_SEEDS)
     out = tmp_path / "out"
     proc = _start(spec, out, "--workers", "1")
     try:
@@ -390,7 +391,7 @@ def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
         os.killpg(proc.pid, signal.SIGKILL)  # the batch and its workers, as a crash or `kill -9` would
         proc.communicate()
     finished = {p.parent: p.stat().st_ino for p in out.rglob("result.json")}
-    assert 3 <= len(finished) < 12
+    assert 3 <= len(finished) < 4 * KILL_SEEDS
     proc = _start(spec, out, "--workers", "2")
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
@@ -398,12 +399,12 @@ def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
     for run_dir, ino in finished.items():
         assert (run_dir / "result.json").stat().st_ino == ino  # not flown again
     rows = batch.read_summary(out)
-    assert len(rows) == 12 and all(r["status"] == "done" for r in rows)
+    assert len(rows) == 4 * KILL_SEEDS and all(r["status"] == "done" for r in rows)
     assert sum(r["resumed"] for r in rows) == len(finished)
 
 
 def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_path):
-    spec = real_sweep(tmp_path, 3.0)
+    spec = real_sweep(tmp_path, 3.0, seeds=KILL_SEEDS)
     out = tmp_path / "out"
     proc = _start(spec, out, "--workers", "1")
     try:
@@ -417,5 +418,5 @@ def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_p
     assert "Traceback" not in stderr
     assert "runs finished" in stdout
     rows = batch.read_summary(out)
-    assert 2 <= len(rows) < 12
+    assert 2 <= len(rows) < 4 * KILL_SEEDS
     assert {r["run_dir"] for r in rows} == {str(p.parent) for p in out.rglob("result.json")}

@@ -32,16 +32,20 @@ def test_gains_place_a_triple_pole_at_one_over_tau() -> None:
 
 
 def test_tracks_a_climb_exactly_with_perfect_sensors() -> None:
-    # GIVEN the true vertical acceleration and a noiseless barometer on a 5 m climb
+    # GIVEN the true vertical acceleration (the mean over each step, as the flight loop averages the
+    # IMU) and a noiseless barometer on a 5 m climb
     cf = ComplementaryFilter(ComplementaryConfig(align_s=0.0))
     cf.reset(1.0)
     t = np.arange(0, 15, DT)
     s = np.clip((t - 3.0) / 5.0, 0.0, 1.0)
     z = 1.0 + 5.0 * (s - np.sin(2 * np.pi * s) / (2 * np.pi))
-    az = np.where((t > 3.0) & (t < 8.0), 0.2 * 2 * np.pi * np.sin(2 * np.pi * s), 0.0)
-    est = [cf.step(float(tk), float(a), baro(float(tk), float(zk))) for tk, a, zk in zip(t, az, z, strict=True)]
-    # THEN it follows with millimetre error (complementary: low-pass baro + high-pass inertial = 1)
-    assert np.max(np.abs(np.array([e.z_m for e in est]) - z)) < 0.005
+    vz = 1.0 - np.cos(2 * np.pi * s)
+    az = np.concatenate(([0.0], np.diff(vz) / DT))
+    est = [
+        cf.step(float(tk), float(a), baro(float(tk), float(zk))) for tk, a, zk in zip(t, az, z, strict=True)
+    ]
+    # THEN it follows with sub-millimetre error (low-pass baro + high-pass inertial = 1)
+    assert np.max(np.abs(np.array([e.z_m for e in est]) - z)) < 0.001
 
 
 def test_accelerometer_bias_is_integrated_out() -> None:
@@ -63,8 +67,7 @@ def test_at_rest_alignment_takes_out_the_accelerometer_bias_at_once() -> None:
     cf.reset(0.0)
     t = np.arange(0, 6, DT)
     est = [
-        cf.step(float(tk), 0.15 + rng.normal(0, 0.04), baro(float(tk), 2.0 + rng.normal(0, 0.3)))
-        for tk in t
+        cf.step(float(tk), 0.15 + rng.normal(0, 0.04), baro(float(tk), 2.0 + rng.normal(0, 0.3))) for tk in t
     ]
     z = np.array([e.z_m for e in est])
     # THEN from the end of the alignment on, the height stays near the truth (no bias transient)

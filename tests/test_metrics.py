@@ -146,9 +146,24 @@ def test_unsettled_step_and_step_after_the_crash_are_none() -> None:
     t = np.arange(0.0, 3.0, 0.01)
     r = step_response(t, 0.5 * t, 0.0, 0.0, 1.0)  # reaches 1 at 2 s and keeps going
     assert r["settling_time_s"] is None
-    assert r["overshoot_pct"] == pytest.approx(49.5)
+    y_final = np.mean(0.5 * t[t >= t[-1] - 1.0])  # measured against where it ends up (stepinfo)
+    assert r["overshoot_pct"] == pytest.approx((0.5 * t[-1] / y_final - 1.0) * 100.0)
     assert step_response(t[:0], t[:0], 0.0, 0.0, 1.0) == dict.fromkeys(r)
     assert step_response(t, t, 0.0, 1.0, 1.0)["rise_time_s"] is None  # zero-size step
+
+
+def test_bias_is_steady_state_error_not_overshoot() -> None:
+    # a response that settles 20% beside the setpoint without passing its own final value
+    t = np.arange(0.0, 5.0, 0.01)
+    y = 1.2 * (1.0 - np.exp(-t / 0.2))
+    r = step_response(t, y, 0.0, 0.0, 1.0)
+    assert r["overshoot_pct"] == pytest.approx(0.0, abs=1e-6)  # the exponential is not quite flat at 5 s
+    assert r["steady_state_error"] == pytest.approx(-0.2, abs=1e-6)
+    # rise time of a first-order lag: tau·ln 9
+    assert r["rise_time_s"] == pytest.approx(0.2 * np.log(9.0), abs=0.01)
+    # a response that goes the wrong way gets no overshoot or rise time, only its error
+    wrong = step_response(t, -y, 0.0, 0.0, 1.0)
+    assert wrong["overshoot_pct"] is None and wrong["steady_state_error"] == pytest.approx(2.2, abs=1e-6)
 
 
 def test_crossing_time_interpolates() -> None:

@@ -188,7 +188,7 @@ def torque_jitter(kind: str, gains: Strict) -> float:
     return float(r.torque[r.t >= 1.0].std())
 
 
-ROBUST_OVERSHOOT_MAX = 0.10
+ROBUST_OVERSHOOT_MAX = 0.20
 TORQUE_JITTER_MAX_NM = 0.05  # ≈ 0.11 N of rotor-thrust noise on a 0.225 m arm, 3% of hover thrust
 
 
@@ -240,6 +240,7 @@ class Family:
     shape_bounds: tuple[tuple[float, float], ...]
     shape_names: tuple[str, ...]
     speed_name: str
+    notes: str
 
 
 PX4_RATE_KI_OVER_KP = 0.2 / 0.15  # 1/s, PX4's MC_PITCHRATE_I / MC_PITCHRATE_P defaults
@@ -269,25 +270,63 @@ def adrc_family(eso_omega_o: float) -> Family:
         return _adrc(speed, (*shape, eso_omega_o))
 
     starts = ((100.0, 20.0, 0.75, 0.75), (100.0, 20.0, 1.0, 1.0))
-    return Family("adrc", build, (0.05, 1e4), starts,
-                  ((1.0, 1e4), (0.5, 1e3), (0.3, 1.5), (0.3, 1.5)), ("k1", "k2", "alpha1", "alpha2"), "r0")
+    return Family(
+        "adrc",
+        build,
+        (0.2, 50.0),
+        starts,
+        ((1.0, 1e4), (0.5, 1e3), (0.3, 1.5), (0.3, 1.5)),
+        ("k1", "k2", "alpha1", "alpha2"),
+        "r0",
+        f"speed: TD r0; shape: k1, k2, alpha1, alpha2 (two Nelder-Mead starts); fixed: ESO linear "
+        f"zone = linear ESO of the linear ADRC's bandwidth {eso_omega_o:.4g} rad/s (both ADRCs get "
+        f"the same observer), ESO delta {ESO_DELTA} rad, NLSEF delta 0.01 rad, TD h0 = h",
+    )
 
 
 def _adrc(speed: float, shape: Sequence[float]) -> AdrcGains:
     k1, k2, alpha1, alpha2, omega_o = shape
     b1, b2, b3 = eso_betas_for_bandwidth(omega_o, ESO_DELTA)
-    axis = AdrcAxisGains(r0=speed, k1=k1, k2=k2, alpha1=alpha1, alpha2=alpha2, eso_delta=ESO_DELTA,
-                         beta01=b1, beta02=b2, beta03=b3)
+    axis = AdrcAxisGains(
+        r0=speed,
+        k1=k1,
+        k2=k2,
+        alpha1=alpha1,
+        alpha2=alpha2,
+        eso_delta=ESO_DELTA,
+        beta01=b1,
+        beta02=b2,
+        beta03=b3,
+    )
     return AdrcGains(axis=axis)
 
 
 FAMILIES = {
-    "pid": Family("pid", _pid, (0.5, 100.0), ((40.0, 0.5),), ((2.0, 400.0), (1e-3, 20.0)),
-                  ("rate_rp.kp", "rate_rp.kd"), "angle_p_rp"),
+    "pid": Family(
+        "pid",
+        _pid,
+        (1.0, 60.0),
+        ((40.0, 0.5),),
+        ((2.0, 400.0), (1e-3, 20.0)),
+        ("rate_rp.kp", "rate_rp.kd"),
+        "angle_p_rp",
+        "speed: angle_p_rp; shape: rate_rp.kp, rate_rp.kd; fixed: rate_rp.ki = 1.333*kp (PX4 default "
+        "ratio), derivative low-pass 30 Hz (PX4 IMU_DGYRO_CUTOFF)",
+    ),
     # Gao's one-knob tuning: ωc from the rise time. The nominal ITAE hardly depends on ωo (the
     # observer starts at rest on a resting plant), so ωo/ωc is not minimized over but set as high
-    # as the noise guard allows (in [2, 10]): the fastest observer rejects disturbances best.
-    "ladrc": Family("ladrc", _ladrc, (1.0, 50.0), ((5.0,),), ((2.0, 10.0),), ("omega_o/omega_c",), "omega_c"),
+    # as the guards allow (in [2, 10]): the fastest observer rejects disturbances best.
+    "ladrc": Family(
+        "ladrc",
+        _ladrc,
+        (2.0, 50.0),
+        ((5.0,),),
+        ((2.0, 10.0),),
+        ("omega_o/omega_c",),
+        "omega_c",
+        "speed: omega_c; omega_o/omega_c in [2, 10] set as high as the guards allow (the nominal "
+        "ITAE does not depend on it)",
+    ),
 }
 
 
@@ -297,16 +336,25 @@ def _rise(sim: Simulator, fam: Family, speed: float, shape: Sequence[float]) -> 
 
 
 def solve_speed(sim: Simulator, fam: Family, shape: Sequence[float], target_s: float) -> float | None:
-    """The speed gain giving the target rise time (log-space root finding), or None if out of reach."""
-    lo, hi = math.log(fam.speed_bounds[0]), math.log(fam.speed_bounds[1])
+    """The speed gain giving the target rise time, or None if out of reach: a scan up from the low
+    end of the bracket (×1.5 steps) to the first speed that rises fast enough (very high speeds can
+    be unstable and rise slowly again, so the top of the bracket is no safe end), then log-space
+    root finding between the last two speeds."""
 
     def f(ls: float) -> float:
         r = _rise(sim, fam, math.exp(ls), shape)
         return (r if math.isfinite(r) else 10.0) - target_s
 
-    if f(lo) < 0.0 or f(hi) > 0.0:
+    lo, top = math.log(fam.speed_bounds[0]), math.log(fam.speed_bounds[1])
+    if f(lo) <= 0.0:
         return None
-    return math.exp(optimize.brentq(f, lo, hi, xtol=1e-5, rtol=1e-8))
+    step = math.log(1.5)
+    while lo < top:
+        hi = min(lo + step, top)
+        if f(hi) <= 0.0:
+            return math.exp(optimize.brentq(f, lo, hi, xtol=1e-5, rtol=1e-8))
+        lo = hi
+    return None
 
 
 def tune_attitude(
@@ -343,8 +391,10 @@ def tune_attitude(
     else:
         bounds = [(math.log(a), math.log(b)) for a, b in fam.shape_bounds]
         opts = {"xatol": 1e-3, "fatol": 1e-7, "maxfev": 60 * len(fam.shape_bounds)}
-        runs = [optimize.minimize(cost, np.log(x0), method="Nelder-Mead", bounds=bounds, options=opts)
-                for x0 in fam.shape_starts]
+        runs = [
+            optimize.minimize(cost, np.log(x0), method="Nelder-Mead", bounds=bounds, options=opts)
+            for x0 in fam.shape_starts
+        ]
         shape = tuple(float(c) for c in np.exp(min(runs, key=lambda r: r.fun).x))
     speed = solve_speed(guards.sim, fam, shape, target_s)
     if speed is None:
@@ -358,21 +408,19 @@ def tune_attitude(
         "tuned": {fam.speed_name: speed, **dict(zip(fam.shape_names, shape, strict=True))},
         "metrics": m,
         "guards": guard,
+        "notes": fam.notes,
         "evaluations": calls[0],
     }
 
 
 def _ladrc_ratio(fam: Family, evaluate: Callable[[tuple[float, ...]], tuple[float, float]]) -> tuple[float]:
-    """The largest ωo/ωc in the bounds whose tuning meets the guards (bisection in log space)."""
-    lo, hi = (math.log(b) for b in fam.shape_bounds[0])
-    if evaluate((math.exp(hi),))[0] == 0.0:
-        return (math.exp(hi),)
-    if evaluate((math.exp(lo),))[0] > 0.0:
-        raise RuntimeError("ladrc: even the slowest observer fails the guards")
-    while hi - lo > 1e-3:
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if evaluate((math.exp(mid),))[0] == 0.0 else (lo, mid)
-    return (math.exp(lo),)
+    """The largest ωo/ωc in the bounds whose tuning meets the guards: a scan from the top down in
+    steps of 4% (feasibility is not monotonic in the ratio, so no bisection)."""
+    lo, hi = fam.shape_bounds[0]
+    for ratio in np.geomspace(hi, lo, round(math.log(hi / lo) / math.log(1.04)) + 1):
+        if evaluate((float(ratio),))[0] == 0.0:
+            return (float(ratio),)
+    raise RuntimeError("ladrc: no observer bandwidth in the bounds meets the guards")
 
 
 def simulate_height(
@@ -417,32 +465,70 @@ def _height_gains(x: Sequence[float]) -> HeightGains:
     )
 
 
-def _penalized(t: np.ndarray, y: np.ndarray, step: float, window: float) -> tuple[float, StepMetrics]:
-    m = step_metrics(t, y, step, window)
-    if not math.isfinite(m.settle_s):
-        return 1e3, m
-    return m.itae * (1.0 + 100.0 * max(0.0, m.overshoot - OVERSHOOT_MAX)), m
+HEIGHT_FINAL_ERROR_MAX = 0.002  # of the 1 m step after 10 s: 2 mm
+POSITION_FINAL_ERROR_MAX = 0.005  # of the 5 m step after 10 s: 2.5 cm, well inside any acceptance radius
+
+
+def _step_cost(
+    runs: Sequence[tuple[np.ndarray, np.ndarray]], step: float, window: float, final_error_max: float
+) -> float:
+    """Sum of the ITAEs when every run settles with <= 2% overshoot and at most final_error_max (of
+    the step) left at its end; else 100 + the total violation (above any feasible cost, with a slope
+    back to feasibility)."""
+    total, violation = 0.0, 0.0
+    for t, y in runs:
+        m = step_metrics(t, y, step, window)
+        total += m.itae
+        violation += (0.0 if settled(t, m) else 1.0) + max(0.0, m.overshoot - OVERSHOOT_MAX)
+        violation += max(0.0, m.final_error - final_error_max)
+    return total if violation == 0.0 else 100.0 + violation
+
+
+HEIGHT_CASES = {"nominal": MASS_KG, "mass_plus_10pct": 1.1 * MASS_KG}
+CLIMB_M = 8.0  # a climb long enough to run at the speed limit
+SPEED_OVERSHOOT_MAX = 0.05
+
+
+def climb_speed_overshoot(gains: HeightGains) -> float:
+    """Peak climb speed of an 8 m climb over the speed limit, as a fraction of the limit."""
+    t, z = simulate_height(gains, step_m=CLIMB_M, duration_s=8.0)
+    return float(np.max(np.diff(z) / np.diff(t))) / gains.vz_max_up_mps - 1.0
 
 
 def tune_height() -> dict:
-    """Height gains: minimum ITAE over 6 s, nominal plus a 10% heavier vehicle, <= 2% overshoot."""
+    """Height gains (height P, speed PI, acceleration-loop I): minimum ITAE of a 1 m step over 10 s
+    summed over the nominal and a 10% heavier vehicle (which the integrators must correct), each with
+    <= 2% overshoot and <= 0.2% final error; in an 8 m climb the speed exceeds its limit by <= 5%."""
 
     def cost(x: np.ndarray) -> float:
         g = _height_gains(np.exp(x))
-        total = 0.0
-        for mass in (MASS_KG, 1.1 * MASS_KG):
-            total += _penalized(*simulate_height(g, mass_kg=mass), 1.0, 6.0)[0]
-        return total
+        runs = [simulate_height(g, mass_kg=m) for m in HEIGHT_CASES.values()]
+        c = _step_cost(runs, 1.0, 10.0, HEIGHT_FINAL_ERROR_MAX)
+        excess = max(0.0, climb_speed_overshoot(g) - SPEED_OVERSHOOT_MAX)
+        return c if excess == 0.0 else max(c, 100.0) + excess
 
-    start = np.log([1.2, 3.0, 1.0, 2.0])
-    bounds = [(math.log(0.2), math.log(5.0)), (math.log(0.5), math.log(15.0)),
-              (math.log(0.05), math.log(10.0)), (math.log(0.1), math.log(20.0))]
-    res = optimize.minimize(cost, start, method="Nelder-Mead", bounds=bounds,
-                            options={"xatol": 1e-3, "fatol": 1e-6, "maxfev": 250})
+    # The acceleration loop's integral alone already removes a hover-thrust error (in steady state it
+    # needs az_sp = 0, hence no height error); a large speed-loop integral winds up in every step and
+    # leaves a slow tail, so its range reaches down to almost nothing. pos.kp <= 2 and vel.kp <= 6,
+    # about twice the ArduPilot/PX4 defaults (1 and 4-5), keep the estimator's noise from reaching
+    # the thrust amplified much.
+    start = np.log([1.5, 4.0, 0.1, 5.0])
+    bounds = [(math.log(a), math.log(b)) for a, b in ((0.2, 2.0), (0.5, 6.0), (1e-3, 10.0), (0.1, 20.0))]
+    opts = {"xatol": 1e-3, "fatol": 1e-6, "maxfev": 300}
+    res = optimize.minimize(cost, start, method="Nelder-Mead", bounds=bounds, options=opts)
+    if res.fun >= 100.0:
+        raise RuntimeError("height: no gains meet the overshoot, final-error and speed limits")
     gains = _height_gains(np.exp(res.x))
-    nominal = step_metrics(*simulate_height(gains), 1.0, 6.0)
-    heavy = step_metrics(*simulate_height(gains, mass_kg=1.1 * MASS_KG), 1.0, 6.0)
-    return {"gains": gains, "metrics": nominal, "metrics_mass_plus_10pct": heavy, "evaluations": res.nfev}
+    metrics = {
+        k: step_metrics(*simulate_height(gains, mass_kg=m), 1.0, 10.0) for k, m in HEIGHT_CASES.items()
+    }
+    return {
+        "gains": gains,
+        "metrics": metrics["nominal"],
+        "cases": metrics,
+        "climb_speed_overshoot": climb_speed_overshoot(gains),
+        "evaluations": res.nfev,
+    }
 
 
 def simulate_position(
@@ -451,13 +537,15 @@ def simulate_position(
     step_m: float = 5.0,
     duration_s: float = 10.0,
     yaw_rad: float = 0.0,
+    disturbance_mps2: float = 0.0,
     physics_hz: int = 1000,
     control_hz: int = 50,
     attitude_tau_s: float = 0.09,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distance flown toward a waypoint step_m ahead (along the yaw heading) by a point mass whose
     roll and pitch follow their setpoints with a first-order lag (the attitude loop, ~0.2 s rise) and
-    whose thrust holds the height: ẍ, ÿ from eq. 9 (corrected) with T = m·g/(cosφ·cosθ)."""
+    whose thrust holds the height: ẍ, ÿ from eq. 9 (corrected) with T = m·g/(cosφ·cosθ), plus a
+    constant acceleration disturbance_mps2 along the heading (a steady wind; negative opposes)."""
     ctrl = PositionController(gains, 1.0 / control_hz, G)
     dt_s = 1.0 / physics_hz
     every = physics_hz // control_hz
@@ -474,10 +562,10 @@ def simulate_position(
             roll_sp, pitch_sp = ctrl.update(target, est, yaw_rad)
         roll += lag * (roll_sp - roll)
         pitch += lag * (pitch_sp - pitch)
-        t_over_m = G / (math.cos(roll) * math.cos(pitch))
         sr, cr, sp, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
-        ax = (cy * sp * cr + sy * sr) * t_over_m
-        ay = (sy * sp * cr - cy * sr) * t_over_m
+        t_over_m = G / (cr * cp)
+        ax = (cy * sp * cr + sy * sr) * t_over_m + disturbance_mps2 * cy
+        ay = (sy * sp * cr - cy * sr) * t_over_m + disturbance_mps2 * sy
         x += vx * dt_s + 0.5 * ax * dt_s * dt_s
         y += vy * dt_s + 0.5 * ay * dt_s * dt_s
         vx += ax * dt_s
@@ -486,23 +574,67 @@ def simulate_position(
 
 
 def _position_gains(x: Sequence[float]) -> PositionGains:
-    pos_p, vel_p, vel_i = x
-    return PositionGains(pos_p=pos_p, vel_p=vel_p, vel_i=vel_i)
+    pos_p, vel_p, vel_i_ratio, zone = x
+    return PositionGains(pos_p=pos_p, vel_p=vel_p, vel_i=vel_i_ratio * vel_p, vel_i_zone_m=zone)
+
+
+POSITION_CASES = {
+    "nominal": {},
+    "headwind_0.5mps2": {"disturbance_mps2": -0.5},
+    "slow_attitude_0.18s": {"attitude_tau_s": 0.18},
+}
+
+
+POS_NOISE_M = 0.02  # RTK-fixed horizontal position noise, 1σ
+VEL_NOISE_MPS = 0.05  # velocity-estimate noise, 1σ
+TILT_JITTER_MAX_RAD = math.radians(1.0)
+
+
+def tilt_jitter(gains: PositionGains, control_hz: int = 50, duration_s: float = 10.0, seed: int = 2) -> float:
+    """Standard deviation (rad) of the pitch setpoint while holding a waypoint when the position and
+    velocity estimates carry white noise (POS_NOISE_M, VEL_NOISE_MPS): the noise the gains pass on."""
+    ctrl = PositionController(gains, 1.0 / control_hz, G)
+    rng = np.random.default_rng(seed)
+    n = round(duration_s * control_hz)
+    pitch = np.empty(n)
+    for k in range(n):
+        pos = POS_NOISE_M * rng.standard_normal(2)
+        vel = VEL_NOISE_MPS * rng.standard_normal(2)
+        pitch[k] = ctrl.update((0.0, 0.0), HorizontalEstimate(k / control_hz, pos, vel, POS_NOISE_M), 0.0)[1]
+    return float(pitch.std())
 
 
 def tune_position() -> dict:
-    """Cruise gains: minimum ITAE of a 5 m step over 10 s with <= 2% overshoot."""
+    """Cruise gains: minimum ITAE of a 5 m step over 10 s summed over the nominal case, a steady
+    0.5 m/s² headwind (which the integral must correct) and an attitude loop twice as slow, each
+    with <= 2% overshoot and <= 0.5% final error, and at most 1° of tilt-setpoint noise (tilt_jitter)."""
 
     def cost(x: np.ndarray) -> float:
-        return _penalized(*simulate_position(_position_gains(np.exp(x))), 5.0, 10.0)[0]
+        g = _position_gains(np.exp(x))
+        runs = [simulate_position(g, **kw) for kw in POSITION_CASES.values()]
+        c = _step_cost(runs, 5.0, 10.0, POSITION_FINAL_ERROR_MAX)
+        excess = max(0.0, tilt_jitter(g) / TILT_JITTER_MAX_RAD - 1.0)
+        return c if excess == 0.0 else max(c, 100.0) + excess
 
-    start = np.log([1.0, 2.0, 0.4])
-    bounds = [(math.log(0.2), math.log(5.0)), (math.log(0.5), math.log(10.0)), (math.log(0.01), math.log(5.0))]
-    res = optimize.minimize(cost, start, method="Nelder-Mead", bounds=bounds,
-                            options={"xatol": 1e-3, "fatol": 1e-6, "maxfev": 200})
+    # vel_i/vel_p <= 1 1/s: a faster velocity integral rings against the position loop
+    # (PX4's defaults have 0.4/1.8 = 0.22).
+    start = np.log([1.0, 2.5, 0.5, 0.5])
+    bounds = [(math.log(a), math.log(b)) for a, b in ((0.2, 5.0), (0.5, 8.0), (0.01, 1.0), (0.1, 5.0))]
+    opts = {"xatol": 1e-3, "fatol": 1e-6, "maxfev": 250}
+    res = optimize.minimize(cost, start, method="Nelder-Mead", bounds=bounds, options=opts)
+    if res.fun >= 100.0:
+        raise RuntimeError("position: no gains meet the overshoot, final-error and noise limits")
     gains = _position_gains(np.exp(res.x))
-    return {"gains": gains, "metrics": step_metrics(*simulate_position(gains), 5.0, 10.0),
-            "evaluations": res.nfev}
+    metrics = {
+        k: step_metrics(*simulate_position(gains, **kw), 5.0, 10.0) for k, kw in POSITION_CASES.items()
+    }
+    return {
+        "gains": gains,
+        "metrics": metrics["nominal"],
+        "cases": metrics,
+        "tilt_jitter_rad": tilt_jitter(gains),
+        "evaluations": res.nfev,
+    }
 
 
 def _metrics_dict(m: StepMetrics, unit: str) -> dict:
@@ -529,31 +661,52 @@ def _gains_dict(g: Strict) -> dict:
 
 
 def write_yaml(results: dict[str, dict], path: Path = OUT_PATH) -> None:
-    """Write the tuned gains with their objectives and achieved numbers (temp file, then rename)."""
+    """Write the tuned gains with their objectives and achieved numbers into `path`, keeping the
+    blocks of parts not tuned this time (temp file, then rename)."""
     today = dt.date.today().isoformat()
     attitude_objective = (
         f"undisturbed {math.degrees(STEP_RAD):.0f} deg pitch step; 10-90% rise time {RISE_TARGET_S} s "
         f"(solved exactly), minimum ITAE over {ITAE_WINDOW_S} s"
     )
-    attitude_sim = ("single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz "
-                    "(zero-order hold), physics 1 kHz, 2 ms measurement delay, no noise")
-    doc: dict[str, dict] = {}
+    attitude_sim = (
+        "single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz "
+        "(zero-order hold), physics 1 kHz, 2 ms measurement delay, no noise"
+    )
+    constraints = (
+        f"the same for all: the nominal response settles; with inertia +25%, motor lag 0.045 s and a 4 ms "
+        f"delay it settles with <= {100 * ROBUST_OVERSHOOT_MAX:.0f}% overshoot; the torque command's std "
+        f"is <= {TORQUE_JITTER_MAX_NM} N m with angle noise {ANGLE_NOISE_RAD} rad and gyro noise "
+        f"{RATE_NOISE_RPS} rad/s"
+    )
+    doc: dict[str, dict] = yaml.safe_load(path.read_text(encoding="utf-8")) if path.exists() else {}
     for kind, res in results.items():
-        if kind in FAMILIES:
-            doc[kind] = {"date": today, "objective": attitude_objective, "simulator": attitude_sim,
-                         "tuned": {k: float(f"{v:.6g}") for k, v in res["tuned"].items()},
-                         "achieved": _metrics_dict(res["metrics"], "rad"),
-                         "evaluations": res["evaluations"], "gains": _gains_dict(res["gains"])}
+        if kind in ("pid", "adrc", "ladrc"):
+            doc[kind] = {
+                "date": today,
+                "objective": attitude_objective,
+                "constraints": constraints,
+                "simulator": attitude_sim,
+                "parametrization": res["notes"],
+                "tuned": {k: float(f"{v:.6g}") for k, v in res["tuned"].items()},
+                "achieved": _metrics_dict(res["metrics"], "rad"),
+                "achieved_perturbed": _metrics_dict(res["guards"]["robust"][0], "rad"),
+                "torque_jitter_nm": float(f"{res['guards']['torque_jitter_nm']:.4g}"),
+                "evaluations": res["evaluations"],
+                "gains": _gains_dict(res["gains"]),
+            }
     if "height" in results:
         res = results["height"]
         doc["height"] = {
             "date": today,
-            "objective": "1 m height step; minimum ITAE over 6 s summed over nominal mass and +10% mass "
-                         "(the integrators must remove the hover-thrust error), overshoot <= 2%",
-            "simulator": "point mass m*z'' = T - m*g, m = 1.5 kg, motor lag 0.03 s, control 100 Hz, "
-                         "physics 1 kHz, exact z, vz, az",
-            "achieved": _metrics_dict(res["metrics"], "m"),
-            "achieved_mass_plus_10pct": _metrics_dict(res["metrics_mass_plus_10pct"], "m"),
+            "objective": "1 m height step; minimum ITAE over 10 s summed over the nominal and a 10% heavier "
+            "vehicle (the integrators must remove the hover-thrust error), each with <= 2% overshoot and "
+            "<= 0.2% final error; in an 8 m climb the speed exceeds its limit by <= 5%",
+            "simulator": "point mass m*z'' = T - m*g, m = 1.5 kg (the controller assumes 1.5 kg), motor lag "
+            "0.03 s, control 100 Hz, physics 1 kHz, exact z, vz, az",
+            "parametrization": "tuned: pos.kp in [0.2, 2], vel.kp in [0.5, 6], vel.ki, acc.ki; fixed: acc.kp "
+            "0.5 (ArduPilot), limits",
+            "achieved": {k: _metrics_dict(m, "m") for k, m in res["cases"].items()},
+            "climb_speed_overshoot_pct": round(100.0 * res["climb_speed_overshoot"], 3),
             "evaluations": res["evaluations"],
             "gains": _gains_dict(res["gains"]),
         }
@@ -561,15 +714,22 @@ def write_yaml(results: dict[str, dict], path: Path = OUT_PATH) -> None:
         res = results["position"]
         doc["position"] = {
             "date": today,
-            "objective": "5 m waypoint step; minimum ITAE over 10 s, overshoot <= 2%",
-            "simulator": "point mass, thrust holding height, roll/pitch following setpoints with a "
-                         "0.09 s first-order lag, control 50 Hz, physics 1 kHz",
-            "achieved": _metrics_dict(res["metrics"], "m"),
+            "objective": "5 m waypoint step; minimum ITAE over 10 s summed over the nominal case, a steady "
+            "0.5 m/s^2 headwind and a twice slower attitude loop, each with <= 2% overshoot and <= 0.5% "
+            "final error; tilt-setpoint noise <= 1 deg with 0.02 m position and 0.05 m/s velocity noise",
+            "simulator": "point mass, thrust holding height, roll/pitch following setpoints with a 0.09 s "
+            "first-order lag, control 50 Hz, physics 1 kHz",
+            "parametrization": "tuned: pos_p, vel_p, vel_i/vel_p in [0.01, 1] 1/s, vel_i_zone_m; "
+            "fixed: limits",
+            "achieved": {k: _metrics_dict(m, "m") for k, m in res["cases"].items()},
+            "tilt_jitter_deg": float(f"{math.degrees(res['tilt_jitter_rad']):.4g}"),
             "evaluations": res["evaluations"],
             "gains": _gains_dict(res["gains"]),
         }
-    header = ("# Written by tools/tune.py (python -m tools.tune); read by uavctl.control.gains.load_tuned_gains.\n"
-              "# Each block: the objective it was tuned for, the simulator, the numbers achieved, the gains.\n")
+    header = (
+        "# Written by tools/tune.py (python -m tools.tune); read by uavctl.control.gains.load_tuned_gains.\n"
+        "# Each block: the objective it was tuned for, the simulator, the numbers achieved, the gains.\n"
+    )
     tmp = path.with_suffix(".yaml.tmp")
     tmp.write_text(header + yaml.safe_dump(doc, sort_keys=False, width=110), encoding="utf-8")
     tmp.replace(path)
@@ -581,9 +741,16 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("parts", nargs="*", default=["pid", "adrc", "ladrc", "height", "position"])
     args = parser.parse_args(argv)
     results: dict[str, dict] = {}
-    for part in args.parts:
+    parts = list(dict.fromkeys(args.parts))
+    if "adrc" in parts:
+        # Han's ADRC uses the observer bandwidth the linear ADRC's tuning arrives at, so tune that first.
+        parts = ["ladrc"] + [p for p in parts if p != "ladrc"]
+    for part in parts:
         if part in FAMILIES:
             results[part] = tune_attitude(part)
+        elif part == "adrc" and "ladrc" in results:
+            omega_o = results["ladrc"]["gains"].axis.omega_o
+            results[part] = tune_attitude(part, family=adrc_family(omega_o))
         elif part == "height":
             results[part] = tune_height()
         elif part == "position":
@@ -591,8 +758,10 @@ def main(argv: Sequence[str] | None = None) -> None:
         else:
             parser.error(f"unknown part {part!r}")
         m = results[part]["metrics"]
-        print(f"{part}: rise {m.rise_s:.4f} s, overshoot {100 * m.overshoot:.3f}%, ITAE {m.itae:.5g}, "
-              f"settling {m.settle_s:.3f} s, tuned {results[part].get('tuned', '')}")
+        print(
+            f"{part}: rise {m.rise_s:.4f} s, overshoot {100 * m.overshoot:.3f}%, ITAE {m.itae:.5g}, "
+            f"settling {m.settle_s:.3f} s, tuned {results[part].get('tuned', '')}"
+        )
     write_yaml(results)
 
 

@@ -676,6 +676,8 @@ def open_executor(scheduler: str | None, workers: int | None, runs: int) -> Iter
     n = max(1, min(workers or len(os.sched_getaffinity(0)), runs))
     pool = ProcessPoolExecutor(max_workers=n, initializer=_worker_init, initargs=(os.getpid(),))
     try:
+        # Start the workers now, before the progress bar starts its thread: forking is safest single-threaded.
+        wait([pool.submit(os.getpid) for _ in range(n)])
         yield pool, n + 1
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
@@ -712,7 +714,7 @@ def main_batch(args: argparse.Namespace) -> int:
     outcomes = [r["outcome"] for r in result.rows if r["status"] == "done"]
     counts = ", ".join(f"{outcomes.count(o)} {o}" for o in dict.fromkeys(outcomes))
     print(f"{len(result.rows)}/{result.planned} runs finished ({result.skipped} from before): "
-          f"{counts or 'none flown'}; {result.failed} failed")
+          f"{counts or 'no completed flights'}; {result.failed} failed")
     print(f"wrote {out / SUMMARY_PARQUET} and {out / SUMMARY_CSV}")
     if result.interrupted:
         return 130

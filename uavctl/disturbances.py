@@ -19,7 +19,7 @@ direction (world x when there is none), v to its left, w up.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any
+from typing import Annotated, Any, Protocol
 
 import numpy as np
 from pydantic import Field, PlainValidator, model_validator
@@ -154,6 +154,14 @@ class DisturbancesConfig(Strict):
         return self
 
 
+class DisturbedPlant(Protocol):
+    """What the disturbances set on the plant (uavctl.plant.Plant provides it)."""
+
+    def set_wind(self, wind_w: np.ndarray) -> None: ...
+    def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None: ...
+    def set_payload(self, extra_mass_kg: float) -> None: ...
+
+
 # --- Dryden filters ------------------------------------------------------------------------------
 
 
@@ -264,17 +272,17 @@ class Disturbances:
             {k for a, b, _ in self._pushes for k in (a, b)} | {k for k, _ in self._payload} | {0}
         )
         self._next_change = 0
-        ticks = [self._wind_period] + self._boundaries + [k for a, b, _ in self._gusts for k in (a, b)]
-        self.tick_divisor = math.gcd(*ticks)
+        # the loop must visit every wind update and every push/payload boundary (gusts act at wind updates)
+        self.tick_divisor = math.gcd(self._wind_period, *self._boundaries)
 
-    def apply(self, plant: Any, k: int) -> None:
+    def apply(self, plant: DisturbedPlant, k: int) -> None:
         """Set the plant's wind, push and payload as scheduled for tick k."""
         if k >= self._next_wind:
             self._update_wind(plant, k)
         if k >= self._next_change:
             self._update_schedule(plant, k)
 
-    def _update_wind(self, plant: Any, k: int) -> None:
+    def _update_wind(self, plant: DisturbedPlant, k: int) -> None:
         p = self._wind_period
         if not self._wind_varies:
             self._wind_buf[:] = self._mean
@@ -308,7 +316,7 @@ class Disturbances:
         plant.set_wind(buf)
         self._next_wind = k - k % p + p
 
-    def _update_schedule(self, plant: Any, k: int) -> None:
+    def _update_schedule(self, plant: DisturbedPlant, k: int) -> None:
         force = [0.0, 0.0, 0.0]
         torque = [0.0, 0.0, 0.0]
         for a, b, push in self._pushes:

@@ -5,6 +5,9 @@ rate; checked when the scenario loads) and fires in a fixed order within a tick;
 between updates (zero-order hold). The loop only visits ticks where something can happen (multiples of
 the gcd of all periods and latencies) and steps MuJoCo over the rest in one call.
 
+The vehicle is held still at its start pose for `vehicle.hold_s` (default 1 s) while the estimators
+align, as a real vehicle stands still while its EKF aligns; the controllers take over after that.
+
 Only the plant, the sensors and the logging read the true state. The estimators see measurements and
 the controllers see estimates, unless the scenario asks for the labelled "truth" estimator.
 A crash (tilt, hard impact) or a divergence (NaN, runaway) ends the flight as an outcome, not an error.
@@ -21,12 +24,11 @@ import numpy as np
 from uavctl.control.attitude import make_attitude_controller
 from uavctl.control.height import HeightController
 from uavctl.control.mixer import Mixer
-from uavctl.control.position import PositionController, WaypointPlan
+from uavctl.control.position import PositionController, WaypointPlan, yaw_toward
 from uavctl.disturbances import Disturbances
-from uavctl.estimation import heights
+from uavctl.estimation import heights, make_altitude_estimators
 from uavctl.estimation.attitude import TruthAttitude, make_ahrs
 from uavctl.estimation.horizontal import HorizontalEstimator
-from uavctl.estimation.registry import make_altitude_estimators
 from uavctl.flightlog import HEIGHT_SOURCES, FlightLog, Step, Window
 from uavctl.messages import AltitudeEstimate, HeightSample
 from uavctl.plant import CrashLimits, Plant
@@ -35,6 +37,7 @@ from uavctl.sensors import SensorSuite
 
 RUNAWAY_DISTANCE_M = 1000.0  # farther than this from the start: diverged
 RUNAWAY_SPEED_MPS = 100.0
+MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
 _FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
 
@@ -89,11 +92,7 @@ class Flight:
         self.height_ctrl = HeightController(c.height, 1.0 / rates.height, plant.mass_kg, plant.gravity)
         sp = scn.setpoints
         self.plan = (
-            WaypointPlan(
-                [(w.x_m, w.y_m, w.z_m) for w in sp.waypoints],
-                [w.hold_s for w in sp.waypoints],
-                sp.acceptance_radius_m,
-            )
+            WaypointPlan([(w.x_m, w.y_m, w.z_m) for w in sp.waypoints], sp.acceptance_radius_m, sp.hold_s)
             if sp.waypoints
             else None
         )
@@ -125,6 +124,7 @@ class Flight:
             base = gcd(base, p)
         dt = plant.dt_s
         n_ticks = round(scn.duration_s * rates.physics)
+        hold_ticks = round(scn.vehicle.hold_s * rates.physics)
         rows = n_ticks // p_log + 1
         health_names = tuple(self.altitude["ekf"].sensor_names)
         log = FlightLog.allocate(
@@ -150,6 +150,7 @@ class Flight:
         alt_est = AltitudeEstimate(0.0, z_home, 0.0, 0.0, 0.0, 0.0, "none")
         hor_est = self.horizontal.estimate()
         pending: list[HeightSample] = []
+        motion_acc = np.zeros(2)
         acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
         collective = plant.hover_thrust_n * 4 if not scn.vehicle.start_on_ground else 0.0
         torque = np.zeros(3)
@@ -158,6 +159,7 @@ class Flight:
         sp_xy = start[:2].copy()
         z_sp = altitude_at(scn.setpoints, 0.0)
         att_i = 0
+        feed_back = getattr(self.attitude_ctrl, "applied", None)
         last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
         row = 0
 
@@ -181,9 +183,11 @@ class Flight:
                 pending.append(heights.from_baro(meas.baro))
                 last["baro"] = meas.baro.height_m
             if meas.gnss is not None:
-                pending.append(heights.from_gnss(meas.gnss))
-                last["gnss"] = float(meas.gnss.pos_w[2])
-                last["fix"] = _FIX_CODE[meas.gnss.fix]
+                h = heights.from_gnss(meas.gnss)
+                if h is not None:
+                    pending.append(h)
+                    last["gnss"] = h.z_m
+                    last["fix"] = _FIX_CODE[meas.gnss.fix]
             if meas.range is not None:
                 h = self.range_to_height(meas.range, att_est.euler_rad)
                 pending.append(h)
@@ -193,7 +197,13 @@ class Flight:
                 acc_xy = acc_xy_sum / acc_n if acc_n else None
                 for est in self.altitude.values():
                     est.step(t, acc_up, pending)
-                hor_est = self.horizontal.step(t, acc_xy, meas.gnss if meas.gnss is not None else None)
+                v_prev = hor_est.vel_xy_mps
+                hor_est = self.horizontal.step(t, acc_xy, meas.gnss)
+                if self.ahrs is not None:
+                    # GNSS-aided motion acceleration for the AHRS (d/dt of the filtered velocity, low-passed)
+                    a_xy = (hor_est.vel_xy_mps - v_prev) * rates.estimator
+                    motion_acc += MOTION_ACC_ALPHA * (a_xy - motion_acc)
+                    self.ahrs.set_motion_acceleration((motion_acc[0], motion_acc[1], 0.0))
                 if active is not None:
                     alt_est = active.estimate()
                 else:  # the labelled "truth" estimator
@@ -202,8 +212,10 @@ class Flight:
                 acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
             # 3. setpoints and the height loop
             if self.plan is not None and k % p_pos == 0:
-                pos_est = np.array([*hor_est.pos_xy_m, alt_est.z_m])
-                sp_xy, z_sp, yaw_sp = self.plan.update(pos_est, yaw_hold, scn.setpoints.yaw)
+                x, y = hor_est.pos_xy_m
+                wx, wy, z_sp = self.plan.update(t, x, y, alt_est.z_m)
+                sp_xy = np.array([wx, wy])
+                yaw_sp = yaw_toward(x, y, wx, wy, sp_euler[2]) if scn.setpoints.yaw == "path" else yaw_hold
                 roll_sp, pitch_sp = self.position_ctrl.update(sp_xy, hor_est, att_est.euler_rad[2])
                 sp_euler = np.array([roll_sp, pitch_sp, yaw_sp])
             elif self.plan is None:
@@ -211,14 +223,16 @@ class Flight:
                 while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
                     sp_euler = np.array(self.att_schedule[att_i][1])
                     att_i += 1
-            if k % p_hgt == 0:
+            flying = k >= hold_ticks  # before that the vehicle is held while the estimators align
+            if flying and k % p_hgt == 0:
                 e = att_est.euler_rad
                 collective = self.height_ctrl.update(z_sp, alt_est, e[0], e[1])
             # 4. attitude loop and mixer
-            if k % p_att == 0:
+            if flying and k % p_att == 0:
                 torque = self.attitude_ctrl.update(sp_euler, att_est)
                 thrusts = self.mixer.mix(collective, torque)
-                self.attitude_ctrl.applied(self.mixer.unmix(thrusts)[1:])
+                if feed_back is not None:  # observer-based controllers are told the torque after saturation
+                    feed_back(self.mixer.unmix(thrusts)[1:])
                 plant.apply(thrusts)
             # 5. log, outcome
             if k % p_log == 0:
@@ -255,7 +269,7 @@ class Flight:
                 if sink is not None and (row - sent) * p_log * dt >= 0.1:
                     sink(sent, row)
                     sent = row
-                outcome = self._outcome(truth, start)
+                outcome = self._outcome(truth, start) if flying else None
                 if outcome is not None:
                     log.outcome, log.outcome_cause = outcome
                     log.outcome_time_s = t
@@ -265,6 +279,8 @@ class Flight:
             step = min(base, n_ticks - k)
             plant.step(step)
             k += step
+            if k <= hold_ticks:
+                plant.hold()
         if sink is not None and sent < row:
             sink(sent, row)
         log.trim()

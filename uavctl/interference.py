@@ -143,7 +143,7 @@ class Outliers(_Event):
 
 
 class Spoof(_ValueEvent):
-    """The reading walks away from the truth at `rate` (sensor units per second; a vector on rtk, m/s world)."""
+    """The reading walks away from the truth at `rate` (sensor units per second; on rtk m/s, world)."""
 
     value_fields: ClassVar[tuple[str, ...]] = ("rate",)
     kind: Literal["spoof"]
@@ -152,7 +152,7 @@ class Spoof(_ValueEvent):
 
 
 class RtkFixLoss(_Event):
-    """RTK loses its fix: `mode` gnss falls back to m-level GNSS (time-correlated error), none gives nothing."""
+    """RTK loses its fix: `mode` gnss falls back to m-level GNSS (correlated error); none gives nothing."""
 
     kind: Literal["rtk_fix_loss"]
     target: Literal["rtk"] = "rtk"
@@ -244,7 +244,6 @@ class StreamInterference:
         events: Sequence[tuple[_Event, np.random.Generator, str]],
         physics_hz: int,
     ) -> None:
-        self.stream = stream
         self.width = STREAM_WIDTH[stream]
         self._events = [_Active(ev, rng, physics_hz, field) for ev, rng, field in events]
         self._lo = min((a.start_k for a in self._events), default=0)

@@ -73,34 +73,41 @@ def step_response(t: np.ndarray, y: np.ndarray, t_step: float, before: float, af
     """Overshoot, rise and settling time and steady-state error of `y(t)` for a step `before` -> `after`.
 
     `t`, `y` cover the step's segment (from the step to the next step on the channel, or the end of the
-    flight); NaN rows are dropped. The response is normalised as r = (y − before)/(after − before), so a
-    step down is measured in its own direction. Overshoot is max(r) − 1 in percent (0 if r never passes
-    1); the rise time is from r = 0.1 to r = 0.9; the settling time, from the step to the first sample
-    after which |y − after| stays within 2% of |after − before| (None if the segment ends outside the
-    band); the steady-state error is mean(after − y) over the segment's last second.
+    flight); NaN rows are dropped. As MATLAB's `stepinfo`, the response is measured against where it
+    settles, y_final = mean(y) over the segment's last second, from where it was at the step, y0 = y[0]:
+    r = (y − y0)/(y_final − y0), so a step down is measured in its own direction and an estimator's
+    bias (the vehicle settling beside the setpoint, which the steady-state error reports) is not counted
+    as overshoot. Overshoot is max(r) − 1 in percent (0 if r never passes 1); the rise time is from
+    r = 0.1 to r = 0.9; the settling time, from the step to the first sample after which |y − y_final|
+    stays within 2% of |y_final − y0| (None if the segment ends outside the band); the steady-state
+    error is after − y_final. If the response does not move in the step's direction, only the
+    steady-state error is given.
     """
     keys = ("overshoot_pct", "rise_time_s", "settling_time_s", "steady_state_error")
     ok = np.isfinite(t) & np.isfinite(y)
     t, y = t[ok], y[ok]
-    size = after - before
-    if t.size == 0 or size == 0.0:
+    if t.size == 0 or after == before:
         return dict.fromkeys(keys)
-    r = (y - before) / size
+    tail = t >= t[-1] - STEADY_STATE_S
+    y_final = float(np.mean(y[tail]))
+    size = y_final - y[0]
+    if size * (after - before) <= 0.0:
+        return {**dict.fromkeys(keys), "steady_state_error": num(after - y_final)}
+    r = (y - y[0]) / size
     t10 = crossing_time(t, r, RISE_LOW)
     t90 = crossing_time(t, r, RISE_HIGH)
-    outside = np.flatnonzero(np.abs(y - after) > SETTLING_BAND * abs(size))
+    outside = np.flatnonzero(np.abs(y - y_final) > SETTLING_BAND * abs(size))
     if outside.size == 0:
         settling = t[0] - t_step
     elif outside[-1] == t.size - 1:
         settling = None
     else:
         settling = t[outside[-1] + 1] - t_step
-    tail = t >= t[-1] - STEADY_STATE_S
     return {
         "overshoot_pct": num(max(0.0, float(np.max(r)) - 1.0) * 100.0),
         "rise_time_s": num(t90 - t10) if t10 is not None and t90 is not None else None,
         "settling_time_s": num(settling),
-        "steady_state_error": num(np.mean(after - y[tail])),
+        "steady_state_error": num(after - y_final),
     }
 
 

@@ -9,11 +9,19 @@ scalar math of the 500 Hz path.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
-BLOCK = 512  # samples drawn at a time
+BLOCK = 512  # samples drawn at a time, once running (the first blocks are smaller: short runs stay cheap)
+
+
+def _block_sizes() -> Iterator[int]:
+    """16, 32, ..., BLOCK, BLOCK, ...: the same schedule in every run, so the draws are reproducible."""
+    n = 16
+    while True:
+        yield n
+        n = min(2 * n, BLOCK)
 
 
 def white_sigma(density: float, rate_hz: float) -> float:
@@ -42,7 +50,18 @@ class BiasedWhite:
     with w, v independent standard normals. A reading is truth + bias_n + white_n.
     """
 
-    __slots__ = ("_bias", "_i", "_n", "_next_bias", "_rng", "_rw", "_total", "_white", "_white_sigma")
+    __slots__ = (
+        "_bias",
+        "_i",
+        "_n",
+        "_next_bias",
+        "_rng",
+        "_rw",
+        "_sizes",
+        "_total",
+        "_white",
+        "_white_sigma",
+    )
 
     def __init__(
         self,
@@ -60,10 +79,11 @@ class BiasedWhite:
         self._white = np.empty((0, self._n))
         self._total: list[list[float]] = []
         self._i = 0
+        self._sizes = _block_sizes()
 
     def _refill(self) -> None:
         n = self._n
-        w = self._rng.standard_normal((BLOCK, 2 * n))
+        w = self._rng.standard_normal((next(self._sizes), 2 * n))
         incr = w[:, n:] * self._rw
         csum = np.cumsum(incr, axis=0)
         self._bias = (
@@ -99,7 +119,7 @@ class GaussMarkov:
     "stationary" draws x_0 ~ N(0, σ²).
     """
 
-    __slots__ = ("_i", "_phi", "_rng", "_rows", "_scale", "_x")
+    __slots__ = ("_i", "_phi", "_rng", "_rows", "_scale", "_sizes", "_x")
 
     def __init__(
         self,
@@ -118,12 +138,13 @@ class GaussMarkov:
         self._x = x0.tolist() if start == "stationary" else [0.0] * len(sigma)
         self._rows: list[list[float]] = []
         self._i = 0
+        self._sizes = _block_sizes()
 
     def _refill(self) -> None:
         phi, scale = self._phi, self._scale
         x = self._x
         rows = []
-        for w in self._rng.standard_normal((BLOCK, len(scale))).tolist():
+        for w in self._rng.standard_normal((next(self._sizes), len(scale))).tolist():
             rows.append(x)
             x = [phi * xi + s * wi for xi, s, wi in zip(x, scale, w, strict=True)]
         self._x = x
@@ -142,17 +163,18 @@ class GaussMarkov:
 class StandardNormals:
     """Standard normal rows of width n, pre-drawn in blocks (for noise whose σ depends on the reading)."""
 
-    __slots__ = ("_i", "_n", "_rng", "_rows")
+    __slots__ = ("_i", "_n", "_rng", "_rows", "_sizes")
 
     def __init__(self, rng: np.random.Generator, n: int) -> None:
         self._rng = rng
         self._n = n
         self._rows: list[list[float]] = []
         self._i = 0
+        self._sizes = _block_sizes()
 
     def next(self) -> list[float]:
         if self._i >= len(self._rows):
-            self._rows = self._rng.standard_normal((BLOCK, self._n)).tolist()
+            self._rows = self._rng.standard_normal((next(self._sizes), self._n)).tolist()
             self._i = 0
         i = self._i
         self._i = i + 1

@@ -179,6 +179,16 @@ class Plant:
         self.set_payload(0.0)
         mujoco.mj_forward(m, d)
         self._last_vz = 0.0
+        self._start_qpos = d.qpos.copy()
+
+    def hold(self) -> None:
+        """Pin the vehicle at its start pose, at rest (held on the stand while the estimators align).
+
+        Called after each step of the hold phase: the next step's sensors then see the vehicle still,
+        with whatever thrust it has (hover thrust in the air, motors off on the ground).
+        """
+        self.data.qpos[:] = self._start_qpos
+        self.data.qvel[:] = 0.0
 
     def rest_height_m(self) -> float:
         """z of the body origin when the vehicle stands level on flat ground at z = 0."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -81,7 +81,7 @@ def _pressure_altitude(p_pa: np.ndarray) -> np.ndarray:
 
 def _read(log_path: Path) -> _LogData:
     """The arrays the replay needs, or a ReplayError naming what is missing."""
-    from pyulog import ULog
+    from pyulog import ULog  # imported here: `uavctl` commands that do not replay need not load it
 
     try:
         ulog = ULog(str(log_path), _TOPICS)
@@ -243,7 +243,7 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
     json_path, rrd_path = out_dir / "replay.json", out_dir / "replay.rrd"
     _write_json(result, json_path)
     _write_rrd(result, rrd_path, t0, t_from)
-    return ReplayResult(**{**result.__dict__, "json_path": json_path, "rrd_path": rrd_path})
+    return replace(result, json_path=json_path, rrd_path=rrd_path)
 
 
 def _write_json(result: ReplayResult, path: Path) -> None:
@@ -256,6 +256,7 @@ def _write_json(result: ReplayResult, path: Path) -> None:
         "stats_after_s": SKIP_S,
         "estimator_rate_hz": ESTIMATOR_RATE_HZ,
         "stats": {k: asdict(v) for k, v in result.stats.items()},
+        "ekf_over_px4_std": _ratios(result),
         "ekf_config": EkfConfig().model_dump(),
         "complementary_config": ComplementaryConfig().model_dump(),
         "baro_sigma_m": BARO_SIGMA_M,
@@ -295,6 +296,14 @@ def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
     os.replace(tmp, path)
 
 
+def _ratios(result: ReplayResult) -> dict[str, float] | None:
+    """Our EKF's std over PX4 EKF2's, for height and vertical speed (None without PX4's estimate)."""
+    ours, px4 = result.stats["ekf"], result.stats.get("px4_ekf2")
+    if px4 is None or px4.vz_std_mps is None or ours.vz_std_mps is None:
+        return None
+    return {"height": ours.height_std_m / px4.height_std_m, "vz": ours.vz_std_mps / px4.vz_std_mps}
+
+
 def format_table(result: ReplayResult) -> str:
     """A plain-text table of the spread of each height and vertical-speed series."""
 
@@ -311,4 +320,7 @@ def format_table(result: ReplayResult) -> str:
             f"{name:<15}{cell(s.height_std_m, 'm')}{cell(s.height_p2p_m, 'm')}"
             f"{cell(s.vz_std_mps, 'm/s'):>14}{cell(s.vz_p2p_mps, 'm/s'):>14}"
         )
+    ratios = _ratios(result)
+    if ratios is not None:
+        lines.append(f"EKF std / PX4 EKF2 std: height {ratios['height']:.2f}, vz {ratios['vz']:.2f}")
     return "\n".join(lines)

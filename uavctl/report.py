@@ -34,10 +34,13 @@ WORST_PER_SCENARIO = 3
 # what "worst" means, in order of preference: the first of these the scenario's runs have
 WORST_BY = ("metrics.altitude.rms_error", "metrics.pitch.rms_error", "metrics.estimate.height_rms_error_m")
 SWEEP_METRICS_MAX = 6  # panels in one metric-versus-parameter figure
+# Fig. 5/6 need interference on a height sensor that switches on during the flight (the paper's jammer at
+# 12.5 s), not one that lasts the whole flight (that is a sensor configuration, as in Fig. 7's scenario)
+HEIGHT_TARGETS = ("baro", "rtk", "ultrasonic")
 REFERENCE_MOVES_M = 0.05  # Fig. 7 needs an altitude reference that moves at least this much
 PREFERRED = {"estimator": ("ekf", "complementary", "raw", "truth"), "controller": ("adrc", "ladrc", "pid")}
 COLORS = {"truth": "black", "ekf": "tab:blue", "complementary": "tab:orange", "reference": "tab:green",
-          "baro": "tab:gray", "range": "tab:purple", "gnss": "tab:brown", "pid": "tab:red",
+          "baro": "tab:gray", "range": "tab:purple", "gnss": "tab:green", "pid": "tab:red",
           "adrc": "tab:blue", "ladrc": "tab:cyan", "setpoint": "black"}
 
 
@@ -121,18 +124,26 @@ def _load(run: Run) -> FlightLog | None:
 
 def _save(fig: Figure, path: Path) -> Path:
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
+        fig.savefig(tmp, format="png", dpi=100)
     return path
 
 
 def _shade(ax: Axes, windows: Sequence[Window]) -> None:
-    """Interference windows as shaded spans, one legend entry per (kind, target)."""
-    seen = set()
-    for w in windows:
-        name = f"{w.kind}: {w.target}"
-        ax.axvspan(w.start_s, w.end_s, color="tab:red", alpha=0.12, lw=0,
-                   label=None if name in seen else f"interference ({name})")
-        seen.add(name)
+    """Interference windows: their union shaded once (overlaps do not darken), dropouts hatched on top."""
+    spans: list[list[float]] = []
+    for w in sorted(windows, key=lambda w: w.start_s):
+        if spans and w.start_s <= spans[-1][1]:
+            spans[-1][1] = max(spans[-1][1], w.end_s)
+        else:
+            spans.append([w.start_s, w.end_s])
+    kinds = ", ".join(dict.fromkeys(f"{w.kind} {w.target}" for w in windows if w.kind != "dropout"))
+    for i, (a, b) in enumerate(spans):
+        ax.axvspan(a, b, color="tab:red", alpha=0.1, lw=0, label=f"interference ({kinds})" if i == 0 and kinds
+                   else None)
+    drop_targets = ", ".join(dict.fromkeys(w.target for w in windows if w.kind == "dropout"))
+    for i, w in enumerate(w for w in windows if w.kind == "dropout"):
+        ax.axvspan(w.start_s, w.end_s, facecolor="none", edgecolor="tab:red", alpha=0.5, hatch="//", lw=0,
+                   label=f"dropout ({drop_targets})" if i == 0 else None)
 
 
 def _finite(*arrays: np.ndarray) -> bool:
@@ -175,7 +186,7 @@ def fig_vspeed(run: Run, log: FlightLog, path: Path) -> Path:
     ok = np.isfinite(raw)
     if ok.sum() > 2:
         # unfiltered: a finite difference of the raw height, as the paper's "before filtering" curve
-        ax.plot(t[ok][1:], np.diff(raw[ok]) / np.diff(t[ok]), color=COLORS["baro"], lw=0.6, alpha=0.6,
+        ax.plot(t[ok][1:], np.diff(raw[ok]) / np.diff(t[ok]), color=COLORS["baro"], lw=0.5, alpha=0.3,
                 label="raw (differenced height)")
     vz, sd = log.est_vz, log.est_vz_std
     ax.fill_between(t, vz - 2 * sd, vz + 2 * sd, color=COLORS["ekf"], alpha=0.2, lw=0, label="±2σ")
@@ -219,8 +230,9 @@ def fig_pitch_step(runs: Sequence[tuple[Run, FlightLog]], path: Path) -> Path:
         name = str(run.result.get("controller"))
         ax.plot(log.t_s[v], np.degrees(log.true_euler[v, 1]), color=COLORS.get(name), lw=1.4,
                 label=f"{name.upper()} (s{run.result.get('seed')})")
+    versus = " vs ".join(str(run.result.get("controller")).upper() for run, _ in runs)
     ax.set(xlabel="time (s)", ylabel="pitch (deg)",
-           title=f"Pitch step {math.degrees(step.before):g}° → {math.degrees(step.after):g}°, PID vs ADRC\n"
+           title=f"Pitch step {math.degrees(step.before):g}° → {math.degrees(step.after):g}°, {versus}\n"
                  f"{first_run.scenario} · estimator {first_run.result.get('estimator')}")
     ax.legend(loc="best", fontsize=8)
     return _save(fig, path)
@@ -370,7 +382,8 @@ def _scenario_figures(scenario: str, runs: list[Run], figs: _Figures) -> None:
     if log is None:
         return
     heights = (log.meas_baro_z, log.meas_range_z, log.meas_gnss_z)
-    if log.windows and any(np.isfinite(h).any() for h in heights):
+    jammed = [w for w in log.windows if w.target in HEIGHT_TARGETS and w.start_s > 0.0]
+    if jammed and any(np.isfinite(h).any() for h in heights):
         figs.add("Fig. 5: height through interference", f"{scenario} ({rep.label()})",
                  lambda p: fig_height(rep, log, p), f"fig5_height_{scenario}.png")
         figs.add("Fig. 6: vertical speed", f"{scenario} ({rep.label()})",
@@ -389,7 +402,7 @@ def _scenario_figures(scenario: str, runs: list[Run], figs: _Figures) -> None:
                 per_controller[c] = (r, rlog)
         pairs = sorted(per_controller.values(), key=lambda rl: PREFERRED["controller"].index(
             rl[0].result["controller"]) if rl[0].result["controller"] in PREFERRED["controller"] else 9)
-        figs.add("Fig. 8: pitch step, PID vs ADRC", scenario,
+        figs.add("Fig. 8: pitch step, PID vs ADRC", f"{scenario} ({rep.result.get('estimator')})",
                  lambda p: fig_pitch_step(pairs, p), f"fig8_pitch_{scenario}.png")
 
 
@@ -401,6 +414,8 @@ def build_report(root: Path) -> Path:
     runs = find_runs(root)
     failures = failed_rows(root)
     (root / FIGURES_DIR).mkdir(exist_ok=True)
+    for old in (root / FIGURES_DIR).glob("*.png"):  # the report's own figures from an earlier build
+        old.unlink()
     figs = _Figures(root)
     by_scenario: dict[str, list[Run]] = {}
     for r in runs:
@@ -433,7 +448,8 @@ def _markdown(root: Path, runs: list[Run], by_scenario: dict[str, list[Run]],
         lines += ["No run has the data for a figure (time series with interference, a moving altitude "
                   "reference, a pitch step, or a parameter sweep).", ""]
     section = None
-    for sec, caption, path in figs.items:
+    order = list(dict.fromkeys(sec for sec, _, _ in figs.items))
+    for sec, caption, path in sorted(figs.items, key=lambda item: order.index(item[0])):
         if sec != section:
             lines += [f"### {sec}", ""]
             section = sec

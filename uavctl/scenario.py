@@ -54,6 +54,8 @@ class VehicleConfig(Strict):
     model: MJCF scene file, absolute or relative to the package's models/ folder.
     start_pos_m: world position of the body origin at t = 0, m (z ignored when start_on_ground).
     start_on_ground: rest on the legs with the motors off (take-off scenarios).
+    hold_s: the vehicle is held still at its start pose for this long, s, [0, 60], while the estimators
+      align (a real vehicle stands still while its EKF aligns); at least `estimator.ekf.align_s`.
     start_yaw_deg: initial heading, deg, [-180, 180].
     crash_tilt_deg: tilt beyond which the flight counts as crashed, deg, (10, 180].
     crash_impact_speed_mps: ground contact faster than this is a crash, m/s, > 0.
@@ -62,6 +64,7 @@ class VehicleConfig(Strict):
     model: str = "scene.xml"
     start_pos_m: tuple[float, float, float] = (0.0, 0.0, 1.0)
     start_on_ground: bool = False
+    hold_s: Annotated[float, Field(ge=0.0, le=60.0)] = 1.0
     start_yaw_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
     crash_tilt_deg: Annotated[float, Field(gt=10.0, le=180.0)] = 80.0
     crash_impact_speed_mps: Annotated[float, Field(gt=0.0)] = 2.0
@@ -84,12 +87,11 @@ class AttitudeStep(Strict):
 
 
 class Waypoint(Strict):
-    """A cruise waypoint (world, m) and how long to hold there once reached (s)."""
+    """A cruise waypoint, world frame, m."""
 
     x_m: float
     y_m: float
     z_m: float
-    hold_s: NonNeg = 0.0
 
 
 class SetpointsConfig(Strict):
@@ -100,8 +102,9 @@ class SetpointsConfig(Strict):
     attitude: attitude steps (the paper's Fig. 8 pitch step). Without waypoints the horizontal position
       is not held: the attitude setpoints are flown as given.
     waypoints: a cruise route; the position controller then sets roll and pitch, and the altitude follows
-      the waypoints' z. `acceptance_radius_m` (> 0) says when a waypoint is reached; `yaw` "hold" keeps the
-      start heading, "path" turns toward the next waypoint.
+      the waypoints' z. `acceptance_radius_m` (> 0) says when a waypoint is reached, `hold_s` (s, >= 0)
+      how long the vehicle stays within it before going on; `yaw` "hold" keeps the start heading,
+      "path" turns toward the next waypoint.
     """
 
     altitude: list[AltitudePoint] = Field(default_factory=lambda: [AltitudePoint(t_s=0.0, z_m=1.0)])
@@ -109,6 +112,7 @@ class SetpointsConfig(Strict):
     attitude: list[AttitudeStep] = Field(default_factory=list)
     waypoints: list[Waypoint] = Field(default_factory=list)
     acceptance_radius_m: Annotated[float, Field(gt=0.0)] = 0.5
+    hold_s: NonNeg = 0.0
     yaw: Literal["hold", "path"] = "hold"
 
     @model_validator(mode="after")
@@ -173,10 +177,16 @@ class Scenario(Strict):
     source_hash: str = ""  # sha256 of the file and overrides it was loaded from (set by the loader)
 
     @model_validator(mode="after")
-    def _rates_divide(self) -> Scenario:
+    def _consistent(self) -> Scenario:
         for name in RatesConfig.model_fields:
             if name != "physics":
                 self.rates_hz.period_ticks(name)
+        align = max(self.estimator.ekf.align_s, self.estimator.complementary.align_s)
+        if align > self.vehicle.hold_s:
+            raise ValueError(
+                f"vehicle.hold_s: {self.vehicle.hold_s} s is shorter than the estimators' at-rest alignment "
+                f"({align} s, estimator.ekf.align_s / estimator.complementary.align_s): allowed >= {align}"
+            )
         return self
 
 
@@ -286,7 +296,10 @@ def scenario_from_dict(data: Any, source: str = "<scenario>", source_hash: str =
     data = dict(data)
     data.pop("source_hash", None)
     try:
-        return Scenario.model_validate({**data, "source_hash": source_hash})
+        # Validated as JSON: strict mode then takes YAML lists for tuples, and ints for floats, while
+        # still refusing "3" for a number or 1 for a boolean.
+        text = json.dumps({**data, "source_hash": source_hash}, default=str)
+        return Scenario.model_validate_json(text)
     except ValidationError as exc:
         raise ScenarioError(format_validation_error(source, exc, data)) from None
     except ValueError as exc:  # a rate check or a validator outside pydantic's wrapping

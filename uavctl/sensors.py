@@ -62,20 +62,21 @@ class ImuConfig(Strict):
     """Accelerometer and gyro (body frame), the IMU of the flight controller.
 
     accel_noise_density: white noise, m/s²/√Hz, [0, 1]; σ per sample = density·√rate.
-    accel_turn_on_bias_sigma: 1-σ of the bias drawn once per run, per axis, m/s², [0, 5].
+    accel_turn_on_bias_sigma: 1-σ of the bias drawn once per run, per axis, m/s², [0, 5]; default
+      0.2/3: DESIGN's "turn-on up to 0.2 m/s²" as 3σ, a calibrated part (docs/sensors.md).
     accel_bias_random_walk: bias random walk, m/s³/√Hz, [0, 1] (bias σ grows as density·√t).
     accel_lsb: quantization step, m/s², [0, 1]; 0 = none. Default: MPU-6000/9250 at ±16 g, 1/2048 g.
-    gyro_noise_density: rad/s/√Hz, [0, 1]. gyro_turn_on_bias_sigma: rad/s, [0, 1].
+    gyro_noise_density: rad/s/√Hz, [0, 1]. gyro_turn_on_bias_sigma: rad/s, [0, 1] (up to 8.7e-3 as 3σ).
     gyro_bias_random_walk: rad/s²/√Hz, [0, 1]. gyro_lsb: rad/s, [0, 1]; MPU-6000/9250 at ±2000 °/s.
     latency_s: s, [0, 1], a whole number of physics ticks.
     """
 
     accel_noise_density: Annotated[float, Field(ge=0.0, le=1.0)] = 4.0e-3
-    accel_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=5.0)] = 0.196
+    accel_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=5.0)] = 0.2 / 3.0
     accel_bias_random_walk: Annotated[float, Field(ge=0.0, le=1.0)] = 6.0e-3
     accel_lsb: Annotated[float, Field(ge=0.0, le=1.0)] = G0 / 2048.0
     gyro_noise_density: Annotated[float, Field(ge=0.0, le=1.0)] = 3.394e-4
-    gyro_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=1.0)] = 8.727e-3
+    gyro_turn_on_bias_sigma: Annotated[float, Field(ge=0.0, le=1.0)] = 8.727e-3 / 3.0
     gyro_bias_random_walk: Annotated[float, Field(ge=0.0, le=1.0)] = 3.879e-5
     gyro_lsb: Annotated[float, Field(ge=0.0, le=1.0)] = math.radians(1.0) / 16.4
     latency_s: Latency = 0.0
@@ -284,7 +285,7 @@ class _Imu(_Sensor):
             rw_step=[random_walk_step(cfg.accel_bias_random_walk, rate_hz)] * 3
             + [random_walk_step(cfg.gyro_bias_random_walk, rate_hz)] * 3,
         )
-        # quantization to the ADC's LSB; an LSB of 0 means none (q = 1, no rounding)
+        # quantization to the ADC LSB (an LSB of 0: not quantized)
         self._quantized = cfg.accel_lsb > 0.0 and cfg.gyro_lsb > 0.0
         self._qa, self._qg = cfg.accel_lsb, cfg.gyro_lsb
 
@@ -382,8 +383,12 @@ class _Rtk(_Sensor):
 
     def __init__(self, plant: PlantReadings, cfg: RtkConfig, rate_hz: int, seed: int, timing: Timing) -> None:
         super().__init__(plant, timing)
-        self._cfg = cfg
         self._sig_rtk = (cfg.sigma_h_m, cfg.sigma_h_m, cfg.sigma_v_m)
+        # the 1-sigma the receiver states in each mode (horizontal, vertical)
+        self._stated = {
+            "rtk_fixed": (cfg.sigma_h_m, cfg.sigma_v_m),
+            "gnss": (cfg.gnss_sigma_h_m, cfg.gnss_sigma_v_m),
+        }
         self._white = StandardNormals(stream(seed, "sensor.rtk.white"), 3)
         self._gnss = GaussMarkov(
             stream(seed, "sensor.rtk.gnss"),
@@ -412,10 +417,8 @@ class _Rtk(_Sensor):
         return [p + o + s * e for p, o, s, e in zip(pos, fx.offset, fx.scale, err, strict=True)]
 
     def _message(self, t: float, values: list[float]) -> GnssSample:
-        c = self._cfg
-        if self._fix == "gnss":
-            return GnssSample(t, np.array(values), "gnss", c.gnss_sigma_h_m, c.gnss_sigma_v_m)
-        return GnssSample(t, np.array(values), "rtk_fixed", c.sigma_h_m, c.sigma_v_m)
+        sigma_h, sigma_v = self._stated[self._fix]
+        return GnssSample(t, np.array(values), self._fix, sigma_h, sigma_v)
 
 
 class _Ultrasonic(_Sensor):
@@ -425,7 +428,8 @@ class _Ultrasonic(_Sensor):
         self, plant: PlantReadings, cfg: UltrasonicConfig, rate_hz: int, seed: int, timing: Timing
     ) -> None:
         super().__init__(plant, timing)
-        self._cfg = cfg
+        self._sigma, self._rel = cfg.sigma_m, cfg.sigma_rel
+        self._min, self._max = cfg.min_m, cfg.max_m
         self._white = StandardNormals(stream(seed, "sensor.ultrasonic"), 1)
 
     def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
@@ -433,15 +437,14 @@ class _Ultrasonic(_Sensor):
         w = self._white.next()[0]
         if r < 0.0:  # MuJoCo's rangefinder: -1 = no echo
             return None
-        c = self._cfg
         if fx is not None:
             r += fx.offset[0]
             w *= fx.scale[0]
-        return [r + (c.sigma_m + c.sigma_rel * r) * w]
+        return [r + (self._sigma + self._rel * r) * w]
 
     def _message(self, t: float, values: list[float]) -> RangeSample | None:
         r = values[0]
-        if not self._cfg.min_m <= r <= self._cfg.max_m:
+        if not self._min <= r <= self._max:
             return None
         return RangeSample(t, r)
 

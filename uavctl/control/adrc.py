@@ -93,10 +93,17 @@ class TrackingDifferentiator:
 class NonlinearEso:
     """Han's third-order nonlinear ESO for ÿ = f + b0·u (eq. 13 with the errata of DESIGN section 12).
 
-    e = z1 − y; z1 += h(z2 − β01·e); z2 += h(z3 − β02·fal(e, 0.5, δ) + b0·u);
-    z3 += h(−β03·fal(e, 0.25, δ)). The paper prints "ż1 = z − β11·e" and fal(e, a1/a2, δ) with
-    tunable exponents; we follow Han's ESO (z2 in the first line, the exponents 0.5 and 0.25).
+    Continuous form: e = z1 − y; ż1 = z2 − β01·e; ż2 = z3 − β02·fal(e, 0.5, δ) + b0·u;
+    ż3 = −β03·fal(e, 0.25, δ). The paper prints "ż1 = z − β11·e" and fal(e, a1/a2, δ) with tunable
+    exponents; we follow Han's ESO (z2 in the first line, the exponents 0.5 and 0.25).
     z1 estimates y, z2 its rate, z3 the total disturbance f.
+
+    Discretized as a "current" estimator (Miklosovic, Radke, Gao 2006) rather than plain forward
+    Euler: each step first predicts over the step just ended with the input that acted on it
+    (exactly, for a constant acceleration z3 + b0·u), then corrects with the measurement just
+    taken, e being the prediction's error. The estimate is then for the present sample and the
+    input's timing is exact; forward Euler fed the previous input lags one sample and leaves a
+    bias in z3 whenever u changes.
     """
 
     __slots__ = ("b0", "beta01", "beta02", "beta03", "delta", "h", "z1", "z2", "z3")
@@ -117,24 +124,28 @@ class NonlinearEso:
         self.z1, self.z2, self.z3 = z1, z2, z3
 
     def update(self, y: float, u: float) -> tuple[float, float, float]:
-        """Correct with the measurement y and propagate with the applied input u; returns (z1, z2, z3)."""
-        z1, z2, z3, h, d = self.z1, self.z2, self.z3, self.h, self.delta
+        """One step: u is the input applied since the last call, y the new measurement; returns z."""
+        h, d = self.h, self.delta
+        acc = self.z3 + self.b0 * u
+        z1 = self.z1 + h * (self.z2 + 0.5 * h * acc)
+        z2 = self.z2 + h * acc
         e = z1 - y
-        self.z1 = z1 + h * (z2 - self.beta01 * e)
-        self.z2 = z2 + h * (z3 - self.beta02 * fal(e, 0.5, d) + self.b0 * u)
-        self.z3 = z3 - h * self.beta03 * fal(e, 0.25, d)
+        self.z1 = z1 - h * self.beta01 * e
+        self.z2 = z2 - h * self.beta02 * fal(e, 0.5, d)
+        self.z3 -= h * self.beta03 * fal(e, 0.25, d)
         return self.z1, self.z2, self.z3
 
 
 class LinearEso:
-    """Gao's linear ESO: the nonlinear one with fal replaced by e, gains 3ωo, 3ωo², ωo³ (poles at −ωo)."""
+    """Gao's linear ESO: the nonlinear one with fal replaced by e, gains 3ωo, 3ωo², ωo³ (poles at −ωo);
+    discretized the same way (predict, then correct)."""
 
     __slots__ = ("b0", "beta1", "beta2", "beta3", "h", "z1", "z2", "z3")
 
     def __init__(self, omega_o: float, b0: float, h: float) -> None:
         if omega_o * h > 0.5:
-            # Forward Euler of the ESO loses its poles' damping as ωo·h grows; beyond ~0.5 the
-            # discrete observer rings and soon diverges.
+            # The predict-correct observer's error dynamics (I − L·C)·A have spectral radius < 1
+            # only up to ωo·h ≈ 0.55.
             raise ValueError(f"omega_o·h = {omega_o * h:.3f} > 0.5: observer too fast for the step {h} s")
         self.beta1 = 3.0 * omega_o
         self.beta2 = 3.0 * omega_o * omega_o
@@ -148,12 +159,15 @@ class LinearEso:
         self.z1, self.z2, self.z3 = z1, z2, z3
 
     def update(self, y: float, u: float) -> tuple[float, float, float]:
-        """Correct with the measurement y and propagate with the applied input u; returns (z1, z2, z3)."""
-        z1, z2, z3, h = self.z1, self.z2, self.z3, self.h
+        """One step: u is the input applied since the last call, y the new measurement; returns z."""
+        h = self.h
+        acc = self.z3 + self.b0 * u
+        z1 = self.z1 + h * (self.z2 + 0.5 * h * acc)
+        z2 = self.z2 + h * acc
         e = z1 - y
-        self.z1 = z1 + h * (z2 - self.beta1 * e)
-        self.z2 = z2 + h * (z3 - self.beta2 * e + self.b0 * u)
-        self.z3 = z3 - h * self.beta3 * e
+        self.z1 = z1 - h * self.beta1 * e
+        self.z2 = z2 - h * self.beta2 * e
+        self.z3 -= h * self.beta3 * e
         return self.z1, self.z2, self.z3
 
 

@@ -179,7 +179,10 @@ class PositionGains(Strict):
     """Horizontal cruise: position P -> velocity PI -> desired acceleration -> tilt setpoints.
 
     pos_p: m/s per m, 1/s, (0, 20]. vel_p: m/s² per m/s, 1/s, (0, 50]. vel_i: m/s² per m, 1/s², [0, 50].
-    vel_i_limit: bound on the integral term, m/s², [0, 10]. vel_max_mps: horizontal speed limit, m/s, (0, 20].
+    vel_i_limit: bound on the integral term, m/s², [0, 10].
+    vel_i_zone_m: the integral only runs within this distance of the setpoint, m, (0, 1000] (integral
+      separation: far away it holds its value, so it does not wind up while accelerating and braking).
+    vel_max_mps: horizontal speed limit, m/s, (0, 20].
     acc_max_mps2: horizontal acceleration limit, m/s², (0, 20]. tilt_max_rad: tilt limit, rad, (0, 1.2].
     """
 
@@ -187,6 +190,7 @@ class PositionGains(Strict):
     vel_p: Annotated[float, Field(gt=0.0, le=50.0)] = 2.0
     vel_i: Annotated[float, Field(ge=0.0, le=50.0)] = 0.4
     vel_i_limit: Annotated[float, Field(ge=0.0, le=10.0)] = 2.0
+    vel_i_zone_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 1.0
     vel_max_mps: Annotated[float, Field(gt=0.0, le=20.0)] = 3.0
     acc_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 4.0
     tilt_max_rad: Annotated[float, Field(gt=0.0, le=1.2)] = 0.5236

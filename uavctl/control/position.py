@@ -1,6 +1,8 @@
 """Autonomous cruise: a waypoint plan and the horizontal position controller that flies it.
 
-Position P -> velocity PI -> desired horizontal acceleration -> roll and pitch setpoints. With the
+Position P -> velocity PI -> desired horizontal acceleration -> roll and pitch setpoints. The
+velocity integral runs only near the setpoint (integral separation) and not while it would push
+further into the acceleration limit. With the
 thrust balancing gravity (T·cosφ·cosθ = m·g) eq. 9 (corrected, DESIGN section 12) gives, in the
 heading frame (world rotated by the yaw ψ, forward f and left l),
 a_f = g·tanθ and a_l = −g·tanφ/cosθ, so θ = atan(a_f/g) and φ = atan(−a_l·cosθ/g): at ψ = 0 a
@@ -94,6 +96,7 @@ class PositionController:
         self.vel_p = gains.vel_p
         self.vel_i = gains.vel_i
         self.i_limit = gains.vel_i_limit
+        self.i_zone2 = gains.vel_i_zone_m**2
         self.vel_max = gains.vel_max_mps
         self.acc_max = min(gains.acc_max_mps2, g * math.tan(gains.tilt_max_rad))
         self.ix = 0.0  # m/s², integral terms of the velocity loop
@@ -109,8 +112,9 @@ class PositionController:
         """Position setpoint (x, y) in m, estimate, estimated yaw (rad) -> (roll_sp, pitch_sp), rad."""
         x, y = est.pos_xy_m.tolist()
         vx, vy = est.vel_xy_mps.tolist()
-        vx_sp = self.pos_p * (pos_sp_xy[0] - x)
-        vy_sp = self.pos_p * (pos_sp_xy[1] - y)
+        px, py = pos_sp_xy[0] - x, pos_sp_xy[1] - y
+        vx_sp = self.pos_p * px
+        vy_sp = self.pos_p * py
         v = math.hypot(vx_sp, vy_sp)
         if v > self.vel_max:
             vx_sp *= self.vel_max / v
@@ -119,13 +123,14 @@ class PositionController:
         ax = self.vel_p * ex + self.ix
         ay = self.vel_p * ey + self.iy
         a = math.hypot(ax, ay)
+        near = px * px + py * py <= self.i_zone2
         if a > self.acc_max:
             # Saturated: keep the direction, and integrate only where it unwinds (clamping anti-windup).
             ax *= self.acc_max / a
             ay *= self.acc_max / a
-            if ex * ax + ey * ay < 0.0:
+            if near and ex * ax + ey * ay < 0.0:
                 self._integrate(ex, ey)
-        else:
+        elif near:
             self._integrate(ex, ey)
         c, s = math.cos(yaw_rad), math.sin(yaw_rad)
         a_fwd = c * ax + s * ay

@@ -4,7 +4,7 @@ Every altitude estimator follows one protocol, called at the estimator rate (100
 `step(t_s, accel_up_mps2, heights) -> AltitudeEstimate` with the mean AHRS vertical acceleration
 since the last step (None without IMU data) and the height samples that arrived since then, and
 `reset(z0)`; `estimate()` returns the latest estimate. `make_altitude_estimator(kind, config)`
-builds one by name.
+builds one by name, `make_altitude_estimators(config, z0)` all three side by side.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ __all__ = [
     "TruthAttitude",
     "make_ahrs",
     "make_altitude_estimator",
+    "make_altitude_estimators",
 ]
 
 
@@ -75,3 +76,25 @@ def make_altitude_estimator(
     if config is not None and not isinstance(config, cfg_cls):
         raise TypeError(f"estimator kind {kind!r} takes a {cfg_cls.__name__}, not {type(config).__name__}")
     return cls(config)
+
+
+class EstimatorConfigs(Protocol):
+    """What `make_altitude_estimators` reads (the scenario's estimator section has these fields)."""
+
+    @property
+    def ekf(self) -> EkfConfig: ...
+
+    @property
+    def complementary(self) -> ComplementaryConfig: ...
+
+
+def make_altitude_estimators(config: EstimatorConfigs, z0: float) -> dict[str, AltitudeEstimator]:
+    """The EKF, the complementary filter and the raw estimator, each reset to height z0 (m)."""
+    out: dict[str, AltitudeEstimator] = {
+        "ekf": AltitudeEkf(config.ekf),
+        "complementary": ComplementaryFilter(config.complementary),
+        "raw": RawHeight(),
+    }
+    for est in out.values():
+        est.reset(z0)
+    return out

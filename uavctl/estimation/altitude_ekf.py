@@ -16,6 +16,10 @@ barometer alone, z and b1 cannot be told apart, so b1's random walk is frozen th
 bounded). b2 would be observable from GNSS vertical velocity (vz + b2), which our sensors do not
 deliver: it gets no random walk and keeps its prior.
 
+f is linear here (A is constant), so eq. 17-20 reduce to the exact constant-acceleration step and
+the filter is in effect a linear Kalman filter; the EKF form is kept so that nonlinear terms (drag,
+a tilted rangefinder model) can be added to f or h.
+
 Robustness, after PX4 EKF2: a chi-square innovation gate per update (5 sigma); a sensor whose data
 fail the gate for `fault_after_s` is declared faulty and dropped, and healthy again after passing
 for `recover_after_s`; if a failing sensor is the only height source left for `reset_after_s`, the
@@ -256,6 +260,7 @@ class AltitudeEkf:
             else:
                 self._align_until = None
         if accel_up_mps2 is not None:
+            # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
             kf.update_scalar(accel_up_mps2, _H_ACCEL, self._r_accel)
         for sample in heights:
             self._fuse(sample, t_s)

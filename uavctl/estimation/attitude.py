@@ -24,16 +24,23 @@ from uavctl.messages import AttitudeEstimate, ImuSample, MagSample, TrueState
 class AhrsConfig(Strict):
     """Mahony AHRS gains and limits."""
 
-    kp_accel: Annotated[float, Field(ge=0.0, le=50.0)] = 1.0
-    """rad/s per unit error, roll/pitch correction from the accelerometer; [0, 50]."""
-    kp_mag: Annotated[float, Field(ge=0.0, le=50.0)] = 0.5
-    """rad/s per rad, yaw correction from the magnetometer; [0, 50]."""
-    ki: Annotated[float, Field(ge=0.0, le=10.0)] = 0.05
+    kp_accel: Annotated[float, Field(ge=0.0, le=50.0)] = 0.2
+    """rad/s per unit error, roll/pitch correction from the accelerometer (PX4 ATT_W_ACC 0.2: a
+    multirotor's accelerometer sees its own accelerations, so it is trusted only slowly); [0, 50]."""
+    kp_mag: Annotated[float, Field(ge=0.0, le=50.0)] = 0.1
+    """rad/s per rad, yaw correction from the magnetometer (PX4 ATT_W_MAG 0.1); [0, 50]."""
+    align_samples: Annotated[int, Field(ge=1, le=10000)] = 50
+    """Samples averaged for the initial roll/pitch/yaw alignment (0.1 s at 500 Hz); [1, 10000]."""
+    ki: Annotated[float, Field(ge=0.0, le=10.0)] = 0.1
     """rad/s^2 per unit error, gyro-bias integral gain; [0, 10]."""
     bias_limit_rad_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
     """rad/s, clamp of each estimated gyro-bias component; (0, 1]."""
+    bias_learn_max_err_rad: Annotated[float, Field(gt=0.0, le=3.2)] = 0.05
+    """rad, the gyro bias is learnt only while the correction error is below this; (0, 3.2]."""
     accel_norm_tol: Annotated[float, Field(gt=0.0, le=1.0)] = 0.2
     """The accelerometer corrects only while its norm is within this fraction of g; (0, 1]."""
+    mag_hold_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.1
+    """s, a magnetometer sample keeps correcting yaw this long (the magnetometer runs at 50 Hz); (0, 1]."""
     gravity_mps2: Annotated[float, Field(gt=0.0, le=30.0)] = 9.81
     """m/s^2, gravity (MuJoCo's opt.gravity); (0, 30]."""
     dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
@@ -95,7 +102,8 @@ class Ahrs:
         """`magnetic_field_w`: the world field the magnetometer sees rotated into the body (MuJoCo's
         `model.opt.magnetic`; its default is (0, -0.5, 0) T, our scene's (0.21, 0, -0.42) G).
         `initial_quat_wb`: start there; None aligns roll and pitch to the first accelerometer sample
-        and yaw to the first magnetometer sample (yaw 0 without one).
+        that shows gravity (level until then) and yaw to the magnetometer sample given with it (yaw 0
+        without one).
         """
         self.config = config or AhrsConfig()
         mx, my, _ = (float(c) for c in magnetic_field_w)
@@ -106,6 +114,23 @@ class Ahrs:
         self._bias = [0.0, 0.0, 0.0]  # integral term: minus the gyro bias, rad/s
         self._t: float | None = None
         self._accel_w = (0.0, 0.0, 0.0)
+        self._mag_b: tuple[float, float, float] | None = None  # last magnetometer sample, body
+        self._mag_t = -math.inf
+        self._motion_acc_w = (0.0, 0.0, 0.0)  # m/s^2, world acceleration of the vehicle (aiding)
+        self._align_sum = [0.0, 0.0, 0.0, 0.0]  # accelerometer sums and count for the initial alignment
+        self._align_mag: MagSample | None = None
+
+    def set_motion_acceleration(self, accel_w: Sequence[float]) -> None:
+        """World acceleration of the vehicle (m/s², from GNSS-aided velocity), used from now on.
+
+        A multirotor's specific force points along its body z whatever its tilt, so an AHRS that takes
+        the accelerometer for gravity pulls its estimate toward "level" whenever the vehicle accelerates
+        (a 5° pitch that accelerates the vehicle at g·tan 5° reads as level). As PX4's
+        attitude_estimator_q does with ATT_ACC_COMP, the reference for the accelerometer then becomes
+        the expected specific force a_w + g·ẑ instead of g·ẑ.
+        """
+        ax, ay, az = (float(c) for c in accel_w)
+        self._motion_acc_w = (ax, ay, az)
 
     @property
     def gyro_bias_rad_s(self) -> tuple[float, float, float]:
@@ -140,32 +165,59 @@ class Ahrs:
         gx, gy, gz = imu.gyro_b.tolist()
         dt = cfg.dt_s if self._t is None else imu.t_s - self._t
         self._t = imu.t_s
+        g = cfg.gravity_mps2
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        cx, cy, cz = self._motion_acc_w
+        cz += g  # expected specific force in the world: a_w + g·ẑ
+        ref_norm = math.sqrt(cx * cx + cy * cy + cz * cz)
+        gravity_seen = norm > 0.0 and abs(norm - ref_norm) <= cfg.accel_norm_tol * g
         if self._q is None:
-            self._align(ax, ay, az, mag)
+            # Initial alignment on the mean of the first samples that show gravity (MuJoCo's very first
+            # sample reads 0), so that one sample's noise does not set the starting tilt.
+            if gravity_seen:
+                acc = self._align_sum
+                acc[0] += ax
+                acc[1] += ay
+                acc[2] += az
+                acc[3] += 1.0
+                if mag is not None:
+                    self._align_mag = mag
+            if not gravity_seen or self._align_sum[3] < cfg.align_samples:
+                level = (1.0, 0.0, 0.0, 0.0)
+                est, self._accel_w = _estimate(imu.t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
+                return est
+            n = self._align_sum[3]
+            self._align(self._align_sum[0] / n, self._align_sum[1] / n, self._align_sum[2] / n, self._align_mag)
         w, x, y, z = self._q  # type: ignore[misc]
-        # World up seen in the body: the third row of R.
+        # World up seen in the body: the third row of R (for the yaw correction below).
         ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+        # Direction the accelerometer should read: R^T·(a_w + g·ẑ)/|a_w + g·ẑ| (= û when not accelerating).
+        px, py, pz = rotate_inv((w, x, y, z), (cx / ref_norm, cy / ref_norm, cz / ref_norm))
         # Unscaled errors: ea from the accelerometer, em from the magnetometer (body frame).
         ea = (0.0, 0.0, 0.0)
         em = (0.0, 0.0, 0.0)
-        g = cfg.gravity_mps2
-        norm = math.sqrt(ax * ax + ay * ay + az * az)
-        if norm > 0.0 and abs(norm - g) <= cfg.accel_norm_tol * g:
-            # ea = â × û rotates the estimate so that û moves toward the measured direction â.
+        if gravity_seen:
+            # ea = â × p̂ rotates the estimate so that p̂ moves toward the measured direction â.
             inv = 1.0 / norm
             nx, ny, nz = ax * inv, ay * inv, az * inv
-            ea = (ny * uz - nz * uy, nz * ux - nx * uz, nx * uy - ny * ux)
+            ea = (ny * pz - nz * py, nz * px - nx * pz, nx * py - ny * px)
         if mag is not None:
-            # Heading error about world z (reference minus measured heading), mapped to the body as
-            # R^T·(0, 0, δ) = δ·û.
-            hx, hy, _ = rotate((w, x, y, z), mag.field_b.tolist())
+            mx, my, mz = mag.field_b.tolist()
+            self._mag_b, self._mag_t = (mx, my, mz), mag.t_s
+        if self._mag_b is not None and imu.t_s - self._mag_t <= cfg.mag_hold_s:
+            # The magnetometer is slower than the IMU: its last sample is held for mag_hold_s so the
+            # yaw gain is kp_mag whatever the rates. Heading error about world z (reference minus
+            # measured heading), mapped to the body as R^T·(0, 0, δ) = δ·û.
+            hx, hy, _ = rotate((w, x, y, z), self._mag_b)
             if hx != 0.0 or hy != 0.0:
                 d = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
                 em = (d * ux, d * uy, d * uz)
         ka, km = cfg.kp_accel, cfg.kp_mag
         ex, ey, ez = ka * ea[0] + km * em[0], ka * ea[1] + km * em[1], ka * ea[2] + km * em[2]
         b = self._bias
-        if cfg.ki > 0.0 and dt > 0.0:
+        e2 = (ea[0] + em[0]) ** 2 + (ea[1] + em[1]) ** 2 + (ea[2] + em[2]) ** 2
+        if cfg.ki > 0.0 and dt > 0.0 and e2 <= cfg.bias_learn_max_err_rad**2:
+            # The integral learns only near convergence: a large initial error would wind it up.
             lim, kk = cfg.bias_limit_rad_s, cfg.ki * dt
             for i in range(3):
                 b[i] = min(max(b[i] + kk * (ea[i] + em[i]), -lim), lim)

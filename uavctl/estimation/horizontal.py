@@ -23,9 +23,10 @@ from uavctl.messages import GnssSample, HorizontalEstimate
 class HorizontalConfig(Strict):
     """Horizontal filter parameters."""
 
-    accel_noise_density: Annotated[float, Field(gt=0.0, le=10.0)] = 0.3
-    """m/s^2/sqrt(Hz), white noise of the world horizontal acceleration, covering sensor noise and
-    the acceleration error of a tilt error (1 deg is 0.17 m/s^2); (0, 10]."""
+    accel_noise_density: Annotated[float, Field(gt=0.0, le=10.0)] = 0.1
+    """m/s^2/sqrt(Hz), white noise of the world horizontal acceleration: the sensor's 4e-3 and the
+    slowly varying error of an attitude error (0.5 deg is 0.09 m/s^2), which a [p, v] model can only
+    treat as noise; with RTK at 10 Hz it leaves such a bias 0.6 cm of position error; (0, 10]."""
     init_pos_std_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 1.0
     """m, 1-sigma of the position given to `reset`; (0, 1000]."""
     init_vel_std_mps: Annotated[float, Field(gt=0.0, le=100.0)] = 0.1

@@ -1,0 +1,188 @@
+"""The Mahony AHRS on synthetic IMU and magnetometer data (seeded), and the truth pass-through."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from uavctl.estimation import Ahrs, AhrsConfig, TruthAttitude, make_ahrs
+from uavctl.estimation.attitude import euler_from_quat, quat_from_euler, rotate, rotate_inv
+from uavctl.messages import ImuSample, MagSample, TrueState
+
+G = 9.81
+DT = 0.002  # 500 Hz IMU
+SCENE_FIELD = (0.21, 0.0, -0.42)  # models/scene.xml, gauss
+MUJOCO_DEFAULT_FIELD = (0.0, -0.5, 0.0)  # MuJoCo's opt.magnetic default, tesla
+
+
+def qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array(
+        [
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        ]
+    )
+
+
+def angle_between(q1: np.ndarray, q2: np.ndarray) -> float:
+    """rad, the rotation angle between two attitudes."""
+    return 2.0 * math.acos(min(1.0, abs(float(np.dot(q1, q2)))))
+
+
+def imu_stream(q_true: list[np.ndarray], omega: list[np.ndarray], field_w, seed: int, bias=(0.0, 0.0, 0.0)):
+    """(ImuSample, MagSample) per true attitude: a still or rotating body (specific force R^T·g·ẑ)."""
+    rng = np.random.default_rng(seed)
+    for k, (q, w) in enumerate(zip(q_true, omega, strict=True)):
+        t = k * DT
+        f_b = np.array(rotate_inv(q, (0.0, 0.0, G))) + rng.normal(0.0, 0.09, 3)
+        g_b = w + np.array(bias) + rng.normal(0.0, 3.4e-4 / math.sqrt(DT), 3)
+        m_b = np.array(rotate_inv(q, field_w)) * (1.0 + rng.normal(0.0, 0.01, 3))
+        yield ImuSample(t, f_b, g_b), (MagSample(t, m_b) if k % 10 == 0 else None)
+
+
+def still(q: np.ndarray, seconds: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    n = round(seconds / DT)
+    return [q] * n, [np.zeros(3)] * n
+
+
+def test_converges_from_level_to_a_tilted_attitude_and_learns_the_gyro_bias() -> None:
+    # GIVEN a still body at roll 20°, pitch -10°, yaw 60°, the filter started level, a gyro bias
+    q = np.array(quat_from_euler(math.radians(20), math.radians(-10), math.radians(60)))
+    bias = (0.006, -0.004, 0.003)
+    ahrs = Ahrs(SCENE_FIELD, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
+    qs, ws = still(q, 40.0)
+    errs = [
+        angle_between(ahrs.update(imu, mag).quat_wb, q)
+        for imu, mag in imu_stream(qs, ws, SCENE_FIELD, 1, bias)
+    ]
+    # THEN it converges (far off at first) to within half a degree, and the bias integral finds the bias
+    assert errs[0] > math.radians(20)
+    assert max(errs[-2500:]) < math.radians(0.5)
+    np.testing.assert_allclose(ahrs.gyro_bias_rad_s, bias, atol=1.5e-3)
+
+
+def test_first_sample_alignment_is_immediate() -> None:
+    q = np.array(quat_from_euler(math.radians(-15), math.radians(25), math.radians(-120)))
+    ahrs = Ahrs(SCENE_FIELD)  # no initial attitude: align on the first samples
+    imu, mag = next(imu_stream([q], [np.zeros(3)], SCENE_FIELD, 2))
+    est = ahrs.update(imu, mag)
+    assert angle_between(est.quat_wb, q) < math.radians(3)  # one noisy sample: accel 0.5°, mag 1 %
+    assert est.source == "ahrs"
+
+
+@pytest.mark.parametrize("field_w", [SCENE_FIELD, MUJOCO_DEFAULT_FIELD])
+def test_yaw_comes_from_the_magnetometer(field_w) -> None:
+    # GIVEN a level body at yaw 100° and the filter started at yaw 0
+    yaw = math.radians(100)
+    q = np.array(quat_from_euler(0.0, 0.0, yaw))
+    ahrs = Ahrs(field_w, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
+    qs, ws = still(q, 20.0)
+    for imu, mag in imu_stream(qs, ws, field_w, 3):
+        est = ahrs.update(imu, mag)
+    # THEN yaw converges to the magnetometer's heading, and the field's dip does not tilt it
+    assert abs(est.euler_rad[2] - yaw) < math.radians(1)
+    assert max(abs(est.euler_rad[0]), abs(est.euler_rad[1])) < math.radians(0.5)
+
+
+def test_tracks_a_rotating_body() -> None:
+    # GIVEN a body yawing at 0.5 rad/s while rolling ±15° at 0.5 Hz (true attitude integrated finely)
+    n = round(20.0 / DT)
+    q = np.array(quat_from_euler(0.0, 0.0, 0.0))
+    qs, ws = [], []
+    for k in range(n):
+        t = k * DT
+        w = np.array([math.radians(15) * math.pi * math.cos(math.pi * t), 0.0, 0.5])
+        qs.append(q)
+        ws.append(w)
+        for _ in range(10):  # body-rate integration, q̇ = ½ q ⊗ (0, ω)
+            q = q + 0.5 * qmul(q, np.array([0.0, *w])) * (DT / 10)
+            q = q / np.linalg.norm(q)
+    ahrs = Ahrs(SCENE_FIELD)
+    errs = [
+        angle_between(ahrs.update(imu, mag).quat_wb, qt)
+        for (imu, mag), qt in zip(imu_stream(qs, ws, SCENE_FIELD, 4), qs, strict=True)
+    ]
+    # THEN the error stays within a degree and a half throughout
+    assert max(errs) < math.radians(1.5)
+
+
+def test_accel_up_is_world_vertical_acceleration() -> None:
+    q = quat_from_euler(math.radians(10), math.radians(5), 0.3)
+    ahrs = Ahrs(SCENE_FIELD, initial_quat_wb=q)
+    # At rest the specific force is R^T·g·ẑ: no vertical acceleration
+    f = np.array(rotate_inv(q, (0.0, 0.0, G)))
+    est = ahrs.update(ImuSample(0.0, f, np.zeros(3)))
+    assert est.accel_up_mps2 == pytest.approx(0.0, abs=1e-9)
+    # Accelerating up at 1 m/s² and 0.5 m/s² along x
+    f = np.array(rotate_inv(q, (0.5, 0.0, G + 1.0)))
+    est = ahrs.update(ImuSample(DT, f, np.zeros(3)))
+    assert est.accel_up_mps2 == pytest.approx(1.0, abs=1e-3)
+    np.testing.assert_allclose(ahrs.accel_xy_w(), [0.5, 0.0], atol=1e-3)
+
+
+def test_initial_estimate_and_euler_round_trip() -> None:
+    ahrs = make_ahrs(AhrsConfig(), SCENE_FIELD)
+    est = ahrs.initial()
+    np.testing.assert_allclose(est.quat_wb, [1, 0, 0, 0])
+    assert est.accel_up_mps2 == pytest.approx(0.0)
+    for e in [(0.1, -0.2, 3.0), (-1.2, 0.7, -2.0), (0.0, 1.5, 0.4)]:
+        np.testing.assert_allclose(euler_from_quat(*quat_from_euler(*e)), e, atol=1e-12)
+    # Positive pitch tilts the nose (body x) down (messages.py convention)
+    assert rotate(quat_from_euler(0.0, 0.3, 0.0), (1.0, 0.0, 0.0))[2] < 0
+
+
+def test_truth_attitude_is_labelled_and_uses_the_given_state() -> None:
+    q = np.array(quat_from_euler(0.2, -0.1, 1.0))
+    state = TrueState(
+        t_s=1.5,
+        pos_w=np.zeros(3),
+        vel_w=np.zeros(3),
+        quat_wb=q,
+        euler_rad=np.array([0.2, -0.1, 1.0]),
+        omega_b=np.array([0.1, 0.2, 0.3]),
+        specific_force_b=np.array(rotate_inv(q, (0.0, 0.0, G + 2.0))),
+        range_m=1.0,
+    )
+    est = TruthAttitude(G).estimate(state)
+    assert est.source == "truth" and est.t_s == 1.5
+    np.testing.assert_allclose(est.euler_rad, [0.2, -0.1, 1.0], atol=1e-12)
+    assert est.accel_up_mps2 == pytest.approx(2.0)
+
+
+def test_bad_inputs_are_errors() -> None:
+    with pytest.raises(ValueError, match="horizontal component"):
+        Ahrs((0.0, 0.0, -0.5))
+    with pytest.raises(ValidationError, match="kp_accel"):
+        AhrsConfig(kp_accel=-1.0)
+
+
+def test_update_is_fast() -> None:
+    ahrs = Ahrs(SCENE_FIELD)
+    q = np.array(quat_from_euler(0.1, 0.1, 0.1))
+    samples = list(imu_stream(*still(q, 2.0), SCENE_FIELD, 5))
+    best = math.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for imu, mag in samples:
+            ahrs.update(imu, mag)
+        best = min(best, (time.perf_counter() - t0) / len(samples))
+    assert best < 30e-6  # called at 500 Hz
+
+
+def test_alignment_waits_for_a_sample_that_shows_gravity() -> None:
+    # GIVEN MuJoCo's first accelerometer sample (0 at t = 0), then a body pitched 30° at rest
+    q = np.array(quat_from_euler(0.0, math.radians(30), 0.0))
+    ahrs = Ahrs(SCENE_FIELD)
+    first = ahrs.update(ImuSample(0.0, np.zeros(3), np.zeros(3)))
+    np.testing.assert_allclose(first.quat_wb, [1, 0, 0, 0])
+    imu, mag = next(imu_stream([q], [np.zeros(3)], SCENE_FIELD, 6))
+    est = ahrs.update(ImuSample(DT, imu.accel_b, imu.gyro_b), mag)
+    assert angle_between(est.quat_wb, q) < math.radians(3)  # one noisy sample: accel 0.5°, mag 1 %

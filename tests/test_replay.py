@@ -1,0 +1,176 @@
+"""Replay of the real PX4 bench log (shared/data) and of ULogs written here in the other PX4 layouts."""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pyulog import ULog
+
+from uavctl.replay import ReplayError, format_table, run_replay
+
+LOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "px4_bench_fmuv4pro.ulg"
+needs_log = pytest.mark.skipif(not LOG.is_file(), reason=f"the real log is not at {LOG}")
+
+
+def write_ulog(path: Path, topics: dict[str, dict[str, np.ndarray]]) -> None:
+    """A minimal ULog (header, formats, subscriptions, data): each topic's `timestamp` (µs) as
+    uint64_t, 1-D fields as float, (N, k) fields as float[k]."""
+    out = bytearray(b"ULog\x01\x12\x35\x01" + struct.pack("<Q", 0))
+    for name, fields in topics.items():  # the definitions section: every format first
+        spec = "".join(
+            f"float[{v.shape[1]}] {k};" if v.ndim == 2 else f"float {k};"
+            for k, v in fields.items()
+            if k != "timestamp"
+        )
+        fmt = f"{name}:uint64_t timestamp;{spec}".encode()
+        out += struct.pack("<HB", len(fmt), ord("F")) + fmt
+    rows = []
+    for msg_id, (name, fields) in enumerate(topics.items()):
+        sub = struct.pack("<BH", 0, msg_id) + name.encode()
+        out += struct.pack("<HB", len(sub), ord("A")) + sub
+        for i, ts in enumerate(fields["timestamp"]):
+            vals = [x for k, v in fields.items() if k != "timestamp" for x in np.atleast_1d(v[i])]
+            payload = struct.pack(f"<HQ{len(vals)}f", msg_id, int(ts), *vals)
+            rows.append((int(ts), struct.pack("<HB", len(payload), ord("D")) + payload))
+    for _, row in sorted(rows, key=lambda r: r[0]):
+        out += row
+    path.write_bytes(bytes(out))
+
+
+def real_topics() -> dict[str, dict[str, np.ndarray]]:
+    """The real log's accelerometer, gyro, barometer (deduplicated), attitude and PX4 estimate."""
+    u = ULog(str(LOG))
+    sc = u.get_dataset("sensor_combined").data
+    baro_t, first = np.unique(
+        sc["timestamp"].astype(np.int64) + sc["baro_timestamp_relative"].astype(np.int64), return_index=True
+    )
+    va = u.get_dataset("vehicle_attitude").data
+    lp = u.get_dataset("vehicle_local_position").data
+    return {
+        "sensor_combined": {
+            "timestamp": sc["timestamp"],
+            "gyro_rad": np.column_stack([sc[f"gyro_rad[{i}]"] for i in range(3)]),
+            "accelerometer_m_s2": np.column_stack([sc[f"accelerometer_m_s2[{i}]"] for i in range(3)]),
+        },
+        "vehicle_air_data": {"timestamp": baro_t, "baro_alt_meter": sc["baro_alt_meter"][first]},
+        "vehicle_attitude": {
+            "timestamp": va["timestamp"],
+            "q": np.column_stack([va[f"q[{i}]"] for i in range(4)]),
+        },
+        "vehicle_local_position": {"timestamp": lp["timestamp"], "z": lp["z"], "vz": lp["vz"]},
+    }
+
+
+@pytest.fixture(scope="module")
+def real(tmp_path_factory: pytest.TempPathFactory):
+    return run_replay(LOG, tmp_path_factory.mktemp("replay"))
+
+
+@needs_log
+def test_real_log_against_px4_ekf2(real) -> None:
+    s = real.stats
+    assert real.baro_topic == "sensor_combined.baro_alt_meter"
+    assert real.attitude_source == "vehicle_attitude"
+    # The log reads as documented: raw baro 2.06 m p-p (std 0.29 m), PX4 EKF2 0.18 m p-p (std 0.045 m)
+    assert s["raw_baro"].height_p2p_m == pytest.approx(2.06, abs=0.01)
+    assert s["raw_baro"].height_std_m == pytest.approx(0.29, abs=0.01)
+    assert s["px4_ekf2"].height_std_m == pytest.approx(0.045, abs=0.005)
+    assert s["px4_ekf2"].vz_std_mps == pytest.approx(0.021, abs=0.002)
+    # Our EKF with the simulation defaults (measured: 0.038 m and 0.018 m/s) is at or below PX4's spread
+    assert s["ekf"].height_std_m <= s["px4_ekf2"].height_std_m
+    assert s["ekf"].vz_std_mps <= s["px4_ekf2"].vz_std_mps
+    assert s["ekf"].height_p2p_m <= s["px4_ekf2"].height_p2p_m
+    assert s["ekf"].height_std_m < s["raw_baro"].height_std_m / 5
+    # The complementary filter (τ = 5 s) also smooths the barometer
+    assert s["complementary"].height_std_m < s["raw_baro"].height_std_m / 5
+
+
+@needs_log
+def test_real_log_outputs(real) -> None:
+    from rerun.chunk import RrdReader
+
+    doc = json.loads(real.json_path.read_text())
+    assert doc["stats"]["ekf"]["height_std_m"] == real.stats["ekf"].height_std_m
+    assert doc["ekf_config"]["gate_sigma"] == 5.0
+    assert not list(real.json_path.parent.glob("*.tmp"))
+    entities = {ch.entity_path for ch in RrdReader(real.rrd_path).stream() if not ch.is_static}
+    assert {
+        "/plots/height_deviation/ekf",
+        "/plots/vz/px4_ekf2",
+        "/plots/height_deviation/raw_baro",
+    } <= entities
+    table = format_table(real)
+    for name in ("raw_baro", "ekf", "complementary", "px4_ekf2"):
+        assert name in table
+    assert f"{real.stats['ekf'].height_std_m:.3f} m" in table
+
+
+@needs_log
+def test_newer_layouts_give_the_same_answer(tmp_path: Path, real) -> None:
+    topics = real_topics()
+    # vehicle_air_data.baro_alt_meter (PX4 >= 1.9): the same samples, the same estimates
+    write_ulog(tmp_path / "air.ulg", topics)
+    air = run_replay(tmp_path / "air.ulg", None)
+    assert air.baro_topic == "vehicle_air_data.baro_alt_meter"
+    assert air.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=1e-6)
+    # sensor_baro.pressure (Pa, PX4 >= 1.13): altitude through the ISA formula, inverted here
+    baro = topics.pop("vehicle_air_data")
+    p = 101325.0 * (1.0 - baro["baro_alt_meter"].astype(float) / 44330.77) ** (1.0 / 0.190263)
+    topics["sensor_baro"] = {
+        "timestamp": baro["timestamp"],
+        "pressure": p,
+        "temperature": np.full(len(p), 25.0),
+    }
+    write_ulog(tmp_path / "baro.ulg", topics)
+    pres = run_replay(tmp_path / "baro.ulg", None)
+    assert pres.baro_topic == "sensor_baro.pressure"
+    assert pres.stats["raw_baro"].height_std_m == pytest.approx(real.stats["raw_baro"].height_std_m, rel=1e-3)
+    assert pres.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=1e-2)
+    # Without vehicle_attitude our AHRS on the log's gyro gives the tilt
+    topics.pop("vehicle_attitude")
+    write_ulog(tmp_path / "ahrs.ulg", topics)
+    ahrs = run_replay(tmp_path / "ahrs.ulg", None)
+    assert ahrs.attitude_source == "ahrs"
+    assert ahrs.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=0.1)
+    assert ahrs.stats["ekf"].vz_std_mps == pytest.approx(real.stats["ekf"].vz_std_mps, rel=0.1)
+
+
+def _imu(n: int = 50) -> dict[str, np.ndarray]:
+    t = np.arange(n) * 4000 + 1_000_000
+    acc = np.tile([0.0, 0.0, -9.81], (n, 1))
+    return {"timestamp": t, "gyro_rad": np.zeros((n, 3)), "accelerometer_m_s2": acc}
+
+
+def test_missing_topics_are_named(tmp_path: Path) -> None:
+    path = tmp_path / "x.ulg"
+    write_ulog(path, {"vehicle_attitude": {"timestamp": np.array([1, 2]), "q": np.array([[1, 0, 0, 0]] * 2)}})
+    with pytest.raises(ReplayError, match="sensor_combined"):
+        run_replay(path, None)
+    write_ulog(path, {"sensor_combined": _imu()})
+    with pytest.raises(ReplayError, match=r"no barometer.*vehicle_air_data\.baro_alt_meter.*sensor_baro"):
+        run_replay(path, None)
+    imu = _imu()
+    imu.pop("gyro_rad")
+    write_ulog(
+        path,
+        {
+            "sensor_combined": imu,
+            "vehicle_air_data": {"timestamp": imu["timestamp"], "baro_alt_meter": np.zeros(50)},
+        },
+    )
+    with pytest.raises(ReplayError, match="vehicle_attitude"):
+        run_replay(path, None)
+
+
+def test_unreadable_files_are_replay_errors(tmp_path: Path) -> None:
+    with pytest.raises(ReplayError, match="no such file"):
+        run_replay(tmp_path / "absent.ulg", None)
+    bad = tmp_path / "bad.ulg"
+    bad.write_bytes(b"not a ulog at all")
+    with pytest.raises(ReplayError, match="cannot read"):
+        run_replay(bad, None)
+    assert issubclass(ReplayError, ValueError)
