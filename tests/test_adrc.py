@@ -204,3 +204,11 @@ def test_han_adrc_saturation_is_not_taken_for_a_disturbance():
         ydot += b0 * u * h
         assert abs(axis.eso.z3) < 0.05 * b0 * u_max
     assert saturated > 300
+
+
+def test_han_eso_gains_are_used_when_none_are_given():
+    h = 0.002
+    axis = AdrcAxis(AdrcAxisGains(beta01=None, beta02=None, beta03=None), h, 40.0, 1.0, 10.0)
+    assert (axis.eso.beta01, axis.eso.beta02, axis.eso.beta03) == pytest.approx(
+        (1 / h, 1 / (1.6 * h**1.5), 1 / (8.6 * h**2.2))
+    )

@@ -1,20 +1,29 @@
 """Fair tuning of the attitude controllers, and sensible height and cruise gains.
 
 Attitude: the cascade PID, Han's ADRC and Gao's linear ADRC are tuned for one nominal objective on
-an undisturbed 5° pitch step: the same 10-90% rise time (RISE_TARGET_S) and, at that rise time, the
-smallest ITAE over 2 s. Each controller has one "speed" gain, solved by root finding so the rise
-time is met exactly, and a few "shape" gains over which the ITAE is minimized (Nelder-Mead in log
-space, within bounds). The step response comes from a `Simulator`, `simulate(kind, gains) ->
-(t, theta)`; the one here is a single rigid axis I·θ̈ = τ with a 0.03 s first-order motor lag, the
-controller at 500 Hz with a zero-order hold, physics at 1 kHz and a 2 ms measurement delay, no noise.
-Another simulator (the MuJoCo flight loop) can be passed to `tune_attitude` instead.
+an undisturbed 5° pitch step: the same 10-90% rise time (RISE_TARGET_S = 0.2 s) and, at that rise
+time, the smallest ITAE over 2 s. Each controller has one "speed" gain, solved by root finding so
+the rise time is met exactly, and a few "shape" gains over which the ITAE is minimized (Nelder-Mead
+in log space, within bounds). The nominal ITAE alone rewards gains on the edge of stability or
+chattering between the torque limits, so every tuning must also pass the same `Guards`: it settles
+on a mismatched plant (inertia +25%, motor lag 0.045 s, 4 ms delay) with <= 20% overshoot, and it
+passes at most 0.05 N·m of torque noise from AHRS-level angle and gyro noise. The observer
+bandwidth, which the undisturbed step cannot see, is not minimized over: the linear ADRC gets the
+highest ωo/ωc the guards allow and Han's ESO gets the same bandwidth in its linear zone.
 
-Height (1 m step) and cruise (5 m step) gains are tuned on point-mass models for small ITAE with at
-most 2% overshoot; the height objective includes a 10% mass error, so the integrators must remove
-the steady-state error. The results go to uavctl/control/tuned_gains.yaml with the objective and the
-numbers achieved.
+The step response comes from a `Simulator`, `simulate(kind, gains) -> (t, theta)`; the one here
+(`simulate_axis`) is a single rigid axis I·θ̈ = τ with a 0.03 s first-order motor lag, the
+controller at 500 Hz with a zero-order hold, physics at 1 kHz and a 2 ms measurement delay, no
+noise. Another simulator (the MuJoCo flight loop) can be passed in `Guards(sim=...)`, with its own
+robustness and noise cases.
 
-Run from the repository root: `.venv/bin/python -m tools.tune` (about a few minutes on one core).
+Height (1 m step) and cruise (5 m step) gains are tuned on point-mass models for minimum ITAE
+summed over a nominal and a disturbed case (a 10% heavier vehicle; a steady headwind), with <= 2%
+overshoot, a small final error and limits on speed overshoot or tilt noise. The results go to
+uavctl/control/tuned_gains.yaml with the objective, the constraints and the numbers achieved.
+
+Run from the repository root: `.venv/bin/python -m tools.tune [pid adrc ladrc height position]`
+(about three minutes on one core; only the named parts are rewritten).
 """
 
 from __future__ import annotations
@@ -54,7 +63,8 @@ Simulator = Callable[[str, Strict], tuple[np.ndarray, np.ndarray]]
 STEP_RAD = math.radians(5.0)
 RISE_TARGET_S = 0.20
 ITAE_WINDOW_S = 2.0
-INERTIA_B = np.array([0.025, 0.025, 0.045])  # kg·m², nominal F450-class values (DESIGN section 5)
+# kg·m², body-frame inertia of models/quad_plus.xml as compiled on 2026-12-13 (Plant.inertia_b)
+INERTIA_B = np.array([0.0175, 0.0175, 0.0327])
 MASS_KG = 1.5
 G = 9.81
 OVERSHOOT_MAX = 0.02
@@ -669,7 +679,7 @@ def write_yaml(results: dict[str, dict], path: Path = OUT_PATH) -> None:
         f"(solved exactly), minimum ITAE over {ITAE_WINDOW_S} s"
     )
     attitude_sim = (
-        "single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz "
+        f"single rigid axis I*theta'' = tau, Iyy = {INERTIA_B[1]} kg m^2, motor lag 0.03 s, control 500 Hz "
         "(zero-order hold), physics 1 kHz, 2 ms measurement delay, no noise"
     )
     constraints = (

@@ -12,6 +12,7 @@ import itertools
 import json
 import math
 import re
+import typing
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -178,9 +179,6 @@ class Scenario(Strict):
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
-        for name in RatesConfig.model_fields:
-            if name != "physics":
-                self.rates_hz.period_ticks(name)
         align = max(self.estimator.ekf.align_s, self.estimator.complementary.align_s)
         if align > self.vehicle.hold_s:
             raise ValueError(
@@ -239,19 +237,22 @@ def _loc_path(loc: tuple, raw: Any) -> str:
 
 def _allowed_keys(loc: tuple, raw: Any) -> list[str]:
     """The keys allowed where an unknown key was found (walking the models along `loc`)."""
-    model: type[BaseModel] | None = Scenario
+    annotation: Any = Scenario
     node = raw
     for part in loc[:-1]:
         if isinstance(part, int):
             node = node[part] if isinstance(node, list) and part < len(node) else None
+            annotation = next(iter(typing.get_args(annotation)), None)  # list[X] -> X
             continue
-        if model is None:
-            return []
         if isinstance(node, dict) and part not in node and node.get("kind") == part:
             continue
-        field = model.model_fields.get(part)
+        model = _model_of(annotation, node)
+        field = model.model_fields.get(part) if model else None
+        if field is None:
+            return []
         node = node.get(part) if isinstance(node, dict) else None
-        model = _model_of(field.annotation if field else None, node)
+        annotation = field.annotation
+    model = _model_of(annotation, node)
     return sorted(model.model_fields) if model else []
 
 
@@ -259,7 +260,7 @@ def _model_of(annotation: Any, node: Any) -> type[BaseModel] | None:
     """The BaseModel class an annotation refers to (through list[...], Optional, Annotated, unions)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return annotation
-    for arg in getattr(annotation, "__args__", ()) or getattr(annotation, "__metadata__", ()):
+    for arg in typing.get_args(annotation):
         found = _model_of(arg, node)
         if found is None:
             continue
@@ -269,8 +270,7 @@ def _model_of(annotation: Any, node: Any) -> type[BaseModel] | None:
             if node.get("kind") not in allowed:
                 continue
         return found
-    origin = getattr(annotation, "__origin__", None)
-    return _model_of(origin, node) if origin not in (None, list, tuple, dict) else None
+    return None
 
 
 def format_validation_error(source: str, exc: ValidationError, raw: Any) -> str:
@@ -280,10 +280,12 @@ def format_validation_error(source: str, exc: ValidationError, raw: Any) -> str:
         loc = tuple(err["loc"])
         path = _loc_path(loc, raw) or "(top level)"
         msg = err["msg"]
+        if err["type"] == "value_error":
+            msg = msg.removeprefix("Value error, ")
         if err["type"] == "extra_forbidden":
             allowed = _allowed_keys(loc, raw)
             msg = f"unknown key; allowed keys: {', '.join(allowed)}" if allowed else "unknown key"
-        elif "input" in err and err["type"] != "missing":
+        elif "input" in err and err["type"] != "missing" and not isinstance(err["input"], dict):
             msg = f"{msg} (got {err['input']!r})"
         lines.append(f"{source}: {path}: {msg}")
     return "\n".join(lines)

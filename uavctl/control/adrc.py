@@ -2,8 +2,9 @@
 
 Per axis the plant is taken as ÿ = f + b0·u, with y the measured angle, u the torque and f the
 "total disturbance" (unmodelled dynamics, coupling, external torques) that the extended state
-observer (ESO) estimates as z3 and the control law cancels. All updates are explicit Euler steps of
-the continuous equations at the control period h, each computed from the old state values.
+observer (ESO) estimates as z3 and the control law cancels. The TD is an explicit Euler step at
+the control period h from the old values; the ESOs predict over the step, then correct with the new
+measurement (see NonlinearEso).
 
 Scalar `math` only: an axis runs at 500 Hz and three axes must stay within a few microseconds.
 """
@@ -311,8 +312,8 @@ class AdrcAxis(_AxisBase):
 class LinearAdrcAxis(_AxisBase):
     """One channel of Gao's linear ADRC: u = (kp·(r − z1) − kd·z2 − z3)/b0, kp = ωc², kd = 2ωc.
 
-    With b0 equal to the plant's b and a fast observer the loop is (s + ωc)²: no overshoot and a
-    2% settling time of about 5.8/ωc. r is the rate-limited setpoint.
+    With b0 equal to the plant's b, no actuator lag and a fast observer the loop is (s + ωc)²: no
+    overshoot and a 2% settling time of about 5.8/ωc. r is the rate-limited setpoint.
     """
 
     def __init__(

@@ -3,7 +3,9 @@
 Every model is a frozen `Strict` pydantic model with units and ranges in its docstring and Field
 ranges, so a bad value in a scenario is an error naming the field. The controllers copy the values
 into plain floats when they are built: nothing here is touched in the per-step code.
-`load_tuned_gains()` reads the gains that `tools/tune.py` found (tuned_gains.yaml next to this file).
+`load_tuned_gains()` reads the gains that `tools/tune.py` found (tuned_gains.yaml next to this file,
+with the objective each was tuned for); the models' defaults are those values rounded, as tuned on
+2026-12-13 for the nominal vehicle (Iyy 0.025 kg·m², 1.5 kg), so a model built from scratch flies.
 """
 
 from __future__ import annotations
@@ -56,21 +58,23 @@ class AdrcAxisGains(Strict):
     k1: NLSEF angle gain, rad/s² per rad^α1, (0, 1e6]. k2: NLSEF rate gain, rad/s² per (rad/s)^α2, (0, 1e4].
     alpha1, alpha2: NLSEF exponents, (0, 2]; Han's form has 0 < α1 < 1 < α2.
     delta: NLSEF linear zone of fal, rad, (0, 1]. eso_delta: ESO linear zone of fal, rad, (0, 1].
-    beta01 (1/s), beta02, beta03: ESO gains, > 0; None uses Han's 1/h, 1/(1.6 h^1.5), 1/(8.6 h^2.2).
+    beta01 (1/s), beta02, beta03: ESO gains, > 0; None uses Han's 1/h, 1/(1.6 h^1.5), 1/(8.6 h^2.2)
+      (≈150 rad/s of observer bandwidth at 500 Hz: noisy). The defaults put the linear zone at 43 rad/s
+      (`adrc.eso_betas_for_bandwidth`).
     b0_scale: b0 = b0_scale / I, dimensionless, [0.1, 10]; 1 means the inertia is known.
     """
 
-    r0: Annotated[float, Field(gt=0.0, le=1e5)] = 5.0
+    r0: Annotated[float, Field(gt=0.0, le=1e5)] = 2.6
     h0_s: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
-    k1: Annotated[float, Field(gt=0.0, le=1e6)] = 300.0
-    k2: Annotated[float, Field(gt=0.0, le=1e4)] = 30.0
-    alpha1: Annotated[float, Field(gt=0.0, le=2.0)] = 0.75
-    alpha2: Annotated[float, Field(gt=0.0, le=2.0)] = 1.25
+    k1: Annotated[float, Field(gt=0.0, le=1e6)] = 10.7
+    k2: Annotated[float, Field(gt=0.0, le=1e4)] = 717.0
+    alpha1: Annotated[float, Field(gt=0.0, le=2.0)] = 0.335
+    alpha2: Annotated[float, Field(gt=0.0, le=2.0)] = 1.4
     delta: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
     eso_delta: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
-    beta01: Pos | None = None
-    beta02: Pos | None = None
-    beta03: Pos | None = None
+    beta01: Pos | None = 130.0
+    beta02: Pos | None = 564.0
+    beta03: Pos | None = 2570.0
     b0_scale: Annotated[float, Field(ge=0.1, le=10.0)] = 1.0
 
 
@@ -98,8 +102,8 @@ class LinearAdrcAxisGains(Strict):
     b0_scale: b0 = b0_scale / I, dimensionless, [0.1, 10].
     """
 
-    omega_c: Annotated[float, Field(gt=0.0, le=200.0)] = 15.0
-    omega_o: Annotated[float, Field(gt=0.0, le=1000.0)] = 80.0
+    omega_c: Annotated[float, Field(gt=0.0, le=200.0)] = 15.2
+    omega_o: Annotated[float, Field(gt=0.0, le=1000.0)] = 43.3
     b0_scale: Annotated[float, Field(ge=0.1, le=10.0)] = 1.0
 
 
@@ -143,9 +147,9 @@ class PidAttitudeGains(AttitudeLimits):
       bound the body-rate setpoints).
     """
 
-    angle_p_rp: Annotated[float, Field(gt=0.0, le=100.0)] = 8.0
+    angle_p_rp: Annotated[float, Field(gt=0.0, le=100.0)] = 8.5
     angle_p_yaw: Annotated[float, Field(gt=0.0, le=100.0)] = 3.0
-    rate_rp: PidGains = PidGains(kp=40.0, ki=20.0, kd=0.5, d_cutoff_hz=40.0, i_limit=10.0)
+    rate_rp: PidGains = PidGains(kp=80.0, ki=107.0, kd=0.45, d_cutoff_hz=30.0, i_limit=10.0)
     rate_yaw: PidGains = PidGains(kp=15.0, ki=5.0, kd=0.0, i_limit=5.0)
 
 
@@ -163,9 +167,9 @@ class HeightGains(Strict):
     tilt_comp_max_rad (0, 1.4]: the tilt compensation 1/(cosφ·cosθ) stops growing beyond this tilt, rad.
     """
 
-    pos: PidGains = PidGains(kp=1.2)
-    vel: PidGains = PidGains(kp=3.0, ki=1.0, i_limit=3.0)
-    acc: PidGains = PidGains(kp=0.5, ki=2.0, i_limit=3.0)
+    pos: PidGains = PidGains(kp=2.0)
+    vel: PidGains = PidGains(kp=6.0, ki=0.001, i_limit=3.0)
+    acc: PidGains = PidGains(kp=0.5, ki=5.5, i_limit=3.0)
     vz_max_up_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.5
     vz_max_down_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
     az_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 5.0
@@ -187,10 +191,10 @@ class PositionGains(Strict):
     """
 
     pos_p: Annotated[float, Field(gt=0.0, le=20.0)] = 1.0
-    vel_p: Annotated[float, Field(gt=0.0, le=50.0)] = 2.0
-    vel_i: Annotated[float, Field(ge=0.0, le=50.0)] = 0.4
+    vel_p: Annotated[float, Field(gt=0.0, le=50.0)] = 2.55
+    vel_i: Annotated[float, Field(ge=0.0, le=50.0)] = 2.55
     vel_i_limit: Annotated[float, Field(ge=0.0, le=10.0)] = 2.0
-    vel_i_zone_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 1.0
+    vel_i_zone_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 0.17
     vel_max_mps: Annotated[float, Field(gt=0.0, le=20.0)] = 3.0
     acc_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 4.0
     tilt_max_rad: Annotated[float, Field(gt=0.0, le=1.2)] = 0.5236

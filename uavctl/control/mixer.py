@@ -34,11 +34,14 @@ class Mixer:
         self.B_inv = np.linalg.inv(self.B)
         self.max_thrust_n = max_thrust_n
         n = self.B.shape[1]
-        self._rp = self.B_inv[:, 1:3]  # rotor thrusts per unit roll/pitch torque
-        self._yaw = self.B_inv[:, 3]
-        self._coll = self.B_inv[:, 0]  # per unit collective: 1/n on each rotor for symmetric frames
-        if not np.allclose(self._coll, 1.0 / n):
+        if not np.allclose(self.B_inv[:, 0], 1.0 / n):
             raise ValueError("the collective column of B^-1 is not uniform: rotors must share thrust equally")
+        # Columns of B^-1 as plain floats: mix() runs at the attitude rate, where numpy's per-call
+        # overhead on 4-vectors costs more than the arithmetic.
+        self._roll = self.B_inv[:, 1].tolist()  # rotor thrusts per unit roll torque
+        self._pitch = self.B_inv[:, 2].tolist()
+        self._yaw = self.B_inv[:, 3].tolist()
+        self._n = n
 
     @classmethod
     def from_plant(cls, plant) -> Mixer:
@@ -51,18 +54,22 @@ class Mixer:
     def mix(self, collective_n: float, torque_b: np.ndarray) -> np.ndarray:
         """Rotor thrusts (N) for the wanted collective and torques, saturated in priority order."""
         t_max = self.max_thrust_n
-        t_rp = self._rp @ torque_b[:2]
-        spread = t_rp.max() - t_rp.min()
+        tx, ty, tz = float(torque_b[0]), float(torque_b[1]), float(torque_b[2])
+        t_rp = [r * tx + p * ty for r, p in zip(self._roll, self._pitch, strict=True)]
+        lo_rp, hi_rp = min(t_rp), max(t_rp)
+        spread = hi_rp - lo_rp
         if spread > t_max:
-            t_rp = t_rp * (t_max / spread)
-        lo, hi = -t_rp.min(), t_max - t_rp.max()
-        per_rotor = min(max(collective_n / len(t_rp), lo), hi)
-        t = t_rp + per_rotor
-        t_yaw = self._yaw * torque_b[2]
+            k = t_max / spread
+            t_rp = [v * k for v in t_rp]
+            lo_rp, hi_rp = lo_rp * k, hi_rp * k
+        per_rotor = min(max(collective_n / self._n, -lo_rp), t_max - hi_rp)
+        t = [v + per_rotor for v in t_rp]
+        t_yaw = [y * tz for y in self._yaw]
         scale = 1.0
         for ti, yi in zip(t, t_yaw, strict=True):
             if yi > 0.0 and ti + yi > t_max:
                 scale = min(scale, (t_max - ti) / yi)
             elif yi < 0.0 and ti + yi < 0.0:
                 scale = min(scale, -ti / yi)
-        return t + max(scale, 0.0) * t_yaw
+        scale = max(scale, 0.0)
+        return np.array([ti + scale * yi for ti, yi in zip(t, t_yaw, strict=True)])

@@ -186,8 +186,8 @@ class Ahrs:
                 level = (1.0, 0.0, 0.0, 0.0)
                 est, self._accel_w = _estimate(imu.t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
                 return est
-            n = self._align_sum[3]
-            self._align(self._align_sum[0] / n, self._align_sum[1] / n, self._align_sum[2] / n, self._align_mag)
+            sx, sy, sz, n = self._align_sum
+            self._align(sx / n, sy / n, sz / n, self._align_mag)
         w, x, y, z = self._q  # type: ignore[misc]
         # World up seen in the body: the third row of R (for the yaw correction below).
         ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)

@@ -1,0 +1,88 @@
+"""The command line, in-process and as a subprocess: exit codes, messages, files written."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from uavctl.cli import main
+
+FIXTURES = Path(__file__).resolve().parent / "fixtures"
+SHORT = {
+    "name": "cli_short",
+    "duration_s": 2.0,
+    "seed": 1,
+    "vehicle": {"start_pos_m": [0.0, 0.0, 2.0]},
+    "setpoints": {"attitude": [{"t_s": 1.2, "pitch_deg": 5.0}], "altitude": [{"t_s": 0.0, "z_m": 2.0}]},
+}
+
+
+def _scenario(tmp_path: Path) -> Path:
+    path = tmp_path / "short.yaml"
+    path.write_text(yaml.safe_dump(SHORT))
+    return path
+
+
+def test_run_writes_the_run_directory(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", str(_scenario(tmp_path)), "--controller", "pid", "--seed", "3", "--out", str(out)]) == 0
+    result = json.loads((out / "result.json").read_text())
+    assert result["controller"] == "pid" and result["seed"] == 3 and result["estimator"] == "ekf"
+    assert result["outcome"] == "ok" and result["outcome_time_s"] is None
+    assert result["metrics"]["pitch"]["overshoot_pct"] is not None
+    assert "height_rms_error_m" in result["metrics"]["estimate"]
+    assert result["provenance"]["scenario_sha256"]
+    assert result["provenance"]["versions"]["mujoco"].startswith("4.")
+    assert (out / "flight.npz").stat().st_size > 0 and (out / "flight.rrd").stat().st_size > 0
+    assert not list(out.glob("*.tmp")) and not list(out.glob(".*.tmp"))
+    assert "outcome=ok" in capsys.readouterr().out
+
+
+def test_compare_writes_csv_and_json(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    args = ["compare", str(_scenario(tmp_path)), "--controllers", "pid,adrc", "--seeds", "2", "--out", str(out)]
+    assert main(args) == 0
+    table = capsys.readouterr().out
+    assert "pid" in table and "adrc" in table and "±" in table
+    rows = json.loads((out / "compare.json").read_text())["rows"]
+    assert {(r["controller"], r["runs"]) for r in rows} == {("pid", "2"), ("adrc", "2")}
+    assert (out / "compare.csv").read_text().startswith("controller,estimator,runs")
+
+
+def test_bad_input_exits_2_with_a_message(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "missing.yaml")]) == 2
+    assert "missing.yaml: cannot read" in capsys.readouterr().err
+    assert main(["run", str(FIXTURES / "bad_model.yaml"), "--out", str(tmp_path / "x")]) == 2
+    assert "no_such_model.xml" in capsys.readouterr().err
+    assert main(["view", str(tmp_path / "nothing")]) == 2
+    assert main(["replay", str(tmp_path / "nothing.ulg")]) == 2
+
+
+def test_subprocess_exit_codes(tmp_path):
+    ok = subprocess.run(
+        [sys.executable, "-m", "uavctl.cli", "run", str(_scenario(tmp_path)), "--no-recording",
+         "--out", str(tmp_path / "sub")],
+        capture_output=True, text=True,
+    )
+    assert ok.returncode == 0, ok.stderr
+    assert (tmp_path / "sub" / "result.json").exists() and not (tmp_path / "sub" / "flight.rrd").exists()
+    bad = subprocess.run(
+        [sys.executable, "-m", "uavctl.cli", "check", str(FIXTURES / "bad_unknown_key.yaml")],
+        capture_output=True, text=True,
+    )
+    assert bad.returncode == 2
+    assert "interference[1].strat_s" in bad.stderr and "Traceback" not in bad.stderr
+    usage = subprocess.run([sys.executable, "-m", "uavctl.cli", "run", "x.yaml", "--controller", "lqr"],
+                           capture_output=True, text=True)
+    assert usage.returncode == 2 and "invalid choice" in usage.stderr
+
+
+def test_crashed_flight_is_a_completed_run(tmp_path):
+    spec = dict(SHORT, disturbances={"pushes": [{"start_s": 1.2, "duration_s": 0.5, "torque_nm": [3.0, 0, 0]}]})
+    path = tmp_path / "crash.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    assert main(["run", str(path), "--no-recording", "--out", str(tmp_path / "c")]) == 0
+    result = json.loads((tmp_path / "c" / "result.json").read_text())
+    assert result["outcome"] == "crashed" and result["outcome_time_s"] > 1.2 and "tilt" in result["outcome_cause"]
