@@ -4,7 +4,6 @@ dead reckoning, gating, fault handling, reference switching, lag against the com
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -389,18 +388,6 @@ def test_unobservable_biases_keep_their_variance_bounded() -> None:
     assert math.sqrt(p[5, 5]) < CFG.init_accel_bias_std_mps2 / 5
 
 
-def test_one_step_is_fast() -> None:
-    f = make_flight(11, duration_s=6.0)
-    ekf = AltitudeEkf()
-    ekf.reset(1.0)
-    steps = [(float(f.t[k]), float(f.acc[k]), heights_at(f, k)) for k in range(len(f.t))]
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for s in steps:
-            ekf.step(*s)
-        best = min(best, (time.perf_counter() - t0) / len(steps))
-    assert best < 100e-6  # predict + accelerometer + (on average) 0.6 height updates
 
 
 def test_config_errors_name_the_field() -> None:

@@ -3,6 +3,7 @@ and real short flights on a local process pool and on a real local Dask cluster 
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
@@ -183,6 +184,27 @@ def test_cli_exits_2_on_a_bad_sweep_before_any_run(tmp_path, two_scenarios, caps
     assert not out.exists()
 
 
+@pytest.mark.parametrize(("option", "message"), [
+    (["--workers", "0"], "--workers 0: must be at least 1"),
+    (["--seeds", "0"], "--seeds 0: must be at least 1"),
+    (["--run-timeout", "0"], "--run-timeout 0.0: must be > 0 seconds"),
+])
+def test_cli_exits_2_on_bad_options(tmp_path, two_scenarios, capsys, option, message):
+    assert cli_main(["batch", str(two_scenarios[0]), "--out", str(tmp_path / "out"), *option]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_progress_bar_counts_runs_and_failures():
+    stream = io.StringIO()
+    bar = batch.BarProgress(stream)
+    bar.start(3, 2)
+    for status in ("done", "error", "done"):
+        bar.advance({"status": status})
+    bar.close()
+    text = stream.getvalue()
+    assert "batch (2 already done)" in text and "3/3" in text and "failed=1" in text
+
+
 def test_duplicate_run_ids_are_refused(tmp_path, two_scenarios):
     twin = write_scenario(tmp_path / "twin.yaml", "alpha")
     with pytest.raises(batch.SweepError, match="run alpha/adrc-ekf-s0 also comes from"):
@@ -309,14 +331,14 @@ def test_ctrl_c_cancels_pending_runs_and_keeps_what_finished(tmp_path, two_scena
 REAL_SWEEP = f"""\
 scenarios: [{SCENARIOS / 'paper_fig8_pitch_step.yaml'}, {SCENARIOS / 'paper_fig7_ekf_vs_complementary.yaml'}]
 controllers: [pid, adrc]
-seeds: {{seeds}}
-overrides: {{duration_s: {{duration}}}}
-recording: false
 """
 
 
-def real_sweep(tmp_path: Path, duration_s: float, seeds: int = 3) -> Path:
-    text = REAL_SWEEP.replace("{duration}", str(duration_s)).replace("{seeds}", str(seeds))
+def real_sweep(tmp_path: Path, duration_s: float | None, seeds: int = 3, recording: bool = False) -> Path:
+    """2 paper scenarios x 2 controllers x `seeds` seeds, shortened to `duration_s` (None: full length)."""
+    text = REAL_SWEEP + f"seeds: {seeds}\nrecording: {str(recording).lower()}\n"
+    if duration_s is not None:
+        text += f"overrides: {{duration_s: {duration_s}}}\n"
     return write_sweep(tmp_path / "real.yaml", text)
 
 
@@ -332,8 +354,8 @@ def same_numbers(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(eq(a[k], b.get(k)) for k in a)
 
 
-def _local_vs_dask(tmp_path: Path, duration_s: float) -> None:
-    spec = real_sweep(tmp_path, duration_s)
+def _local_vs_dask(tmp_path: Path, duration_s: float | None, recording: bool = False) -> None:
+    spec = real_sweep(tmp_path, duration_s, recording=recording)
     local, dask = tmp_path / "local", tmp_path / "dask"
     assert cli_main(["batch", str(spec), "--workers", "2", "--out", str(local), "--quiet"]) == 0
     distributed = pytest.importorskip("distributed")
@@ -357,8 +379,9 @@ def test_real_sweep_same_metrics_on_local_pool_and_dask(tmp_path):
 
 
 @pytest.mark.slow
-def test_real_sweep_same_metrics_on_local_pool_and_dask_long_flights(tmp_path):
-    _local_vs_dask(tmp_path, 8.0)
+def test_real_sweep_same_metrics_on_local_pool_and_dask_full_flights_with_recordings(tmp_path):
+    _local_vs_dask(tmp_path, None, recording=True)
+    assert len(list((tmp_path / "dask").rglob("flight.rrd"))) == 12
 
 
 KILL_SEEDS = 6  # 2 scenarios x 2 controllers x 6 seeds: enough runs to stop a batch partway

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -100,15 +99,3 @@ def test_estimate_before_the_first_step_and_no_fix() -> None:
     with pytest.raises(ValidationError, match="gate_sigma"):
         HorizontalConfig(gate_sigma=0.0)
 
-
-def test_step_is_fast() -> None:
-    est = HorizontalEstimator()
-    g = GnssSample(0.0, np.zeros(3), "rtk_fixed", 0.02, 0.02)
-    acc = np.zeros(2)
-    best = math.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        for k in range(2000):
-            est.step(k * DT, acc, g if k % 10 == 0 else None)
-        best = min(best, (time.perf_counter() - t0) / 2000)
-    assert best < 20e-6

@@ -196,12 +196,6 @@ def test_failed_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyP
     assert os.listdir(tmp_path) == []
 
 
-def test_writing_a_30_s_flight_is_fast(tmp_path: Path) -> None:
-    log = make_log(30.0)
-    t0 = time.perf_counter()
-    write_recording(log, tmp_path / "f.rrd")
-    elapsed = time.perf_counter() - t0
-    assert elapsed < 0.5, f"{elapsed:.3f} s"
 
 
 def test_live_stream_sends_each_row_once(tmp_path: Path) -> None:

@@ -181,7 +181,7 @@ def test_worst_runs_link_their_recordings_and_not_all_of_them(paper_like):
     assert "pid-ekf-s3" in pitch_rows[0] and "crashed" in pitch_rows[0]  # not-ok outcomes first
     # then the largest altitude RMS: pid (worse by design) with the highest seeds
     jam_rows = [line for line in worst.splitlines() if line.startswith("| jam")]
-    assert [re.search(r"\[(\w+-ekf-s\d)\]", r).group(1) for r in jam_rows] == [
+    assert [re.search(r"\[jam/(\w+-ekf-s\d)\]", r).group(1) for r in jam_rows] == [
         "pid-ekf-s4", "pid-ekf-s3", "pid-ekf-s2"]
 
 

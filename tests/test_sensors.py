@@ -168,7 +168,8 @@ def test_baro_pressure_is_quantized_to_the_lsb(long_hover):
 
 # --- biases and drift, across realisations -------------------------------------------------------------
 
-SLOW = RatesConfig(physics=100, imu=50, mag=50, baro=50, gnss=10, ultrasonic=10)
+SLOW = RatesConfig(physics=100, imu=50, mag=50, baro=50, gnss=10, ultrasonic=10, attitude=50, estimator=50, height=50,
+                   position=50, log=50)
 NO_LATENCY = {"rtk": RtkConfig(latency_s=0.0), "ultrasonic": UltrasonicConfig(latency_s=0.0)}
 
 

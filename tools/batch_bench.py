@@ -6,7 +6,8 @@
    single-thread workers, through the same `batch.run_batch`. Target: Dask wall time <= 1.1x the pool's.
    Pools and workers are started and warmed up (uavctl imported) before the clock starts; their start-up
    time is printed separately.
-The machine's load average is printed before and after: on a shared machine the numbers move with it.
+On a shared machine the numbers move with the load: each phase prints how many CPUs other processes kept
+busy meanwhile (machine busy time minus this process tree's), and the load average before and after.
 
     python tools/batch_bench.py [--scenario scenarios/paper_fig8_pitch_step.yaml] [--duration 3]
                                 [--scaling-flights 40] [--dask-flights 100]
@@ -17,10 +18,13 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import statistics
 import tempfile
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor, wait
 from pathlib import Path
+
+import psutil  # a dependency of dask.distributed
 
 from uavctl import batch
 from uavctl.scenario import load_scenario
@@ -49,19 +53,39 @@ class _Silent:
     def close(self) -> None: ...
 
 
-def timed_batch(runs: list[batch.RunSpec], executor: Executor, slots: int) -> float:
-    """Wall seconds for the batch, into a fresh directory (nothing to resume); every run must succeed."""
+def _busy_s() -> float:
+    """CPU seconds the whole machine has been busy (all CPUs)."""
+    t = psutil.cpu_times()
+    return t.user + t.nice + t.system + t.irq + t.softirq + t.steal
+
+
+def _tree_s() -> float:
+    """CPU seconds used by this process and its live descendants (pool or Dask workers)."""
+    me = psutil.Process()
+    total = 0.0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            c = p.cpu_times()
+            total += c.user + c.system
+        except psutil.NoSuchProcess:
+            pass
+    return total
+
+
+def timed_batch(runs: list[batch.RunSpec], executor: Executor, slots: int) -> tuple[float, float]:
+    """(wall seconds, CPUs busy with other work meanwhile) for the batch, into a fresh directory."""
     out = Path(tempfile.mkdtemp(prefix="uavctl-bench-"))
     try:
-        t0 = time.perf_counter()
+        busy0, tree0, t0 = _busy_s(), _tree_s(), time.perf_counter()
         result = batch.run_batch(runs, out, executor, max_in_flight=slots, progress=_Silent())
         elapsed = time.perf_counter() - t0
+        others = max(0.0, (_busy_s() - busy0) - (_tree_s() - tree0)) / elapsed
     finally:
         shutil.rmtree(out, ignore_errors=True)
     bad = [r["error"] for r in result.rows if r["status"] != "done"]
     if bad:
         raise RuntimeError(f"{len(bad)} runs failed, first: {bad[0]}")
-    return elapsed
+    return elapsed, others
 
 
 def local_pool(workers: int) -> tuple[ProcessPoolExecutor, float]:
@@ -76,45 +100,58 @@ def load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
+def _report(name: str, flights: int, samples: list[tuple[float, float]]) -> float:
+    """Print min and median wall time of the repeats (and the others' CPU load); return the min."""
+    walls = sorted(w for w, _ in samples)
+    others = ", ".join(f"{o:.2f}" for _, o in samples)
+    print(f"  {name}: {flights} flights, best {walls[0]:.2f} s = {60.0 * flights / walls[0]:.0f} flights/min, "
+          f"median {statistics.median(walls):.2f} s (CPUs used by other processes per repeat: {others})")
+    return walls[0]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "paper_fig8_pitch_step.yaml")
     ap.add_argument("--duration", type=float, default=3.0, help="flight duration, s")
     ap.add_argument("--scaling-flights", type=int, default=40)
     ap.add_argument("--dask-flights", type=int, default=100)
+    ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats; the best one is compared")
     ap.add_argument("--skip-dask", action="store_true")
     args = ap.parse_args()
 
-    print(f"scenario {args.scenario.name}, {args.duration:g} s flights, no recordings")
+    print(f"scenario {args.scenario.name}, {args.duration:g} s flights, no recordings, {args.repeats} repeats")
     print(f"before: {load()}")
     runs = make_runs(args.scenario, args.duration, max(args.scaling_flights, args.dask_flights))
-    fpm = {}
-    for workers in (1, 2):
-        pool, startup = local_pool(workers)
-        with pool:
-            elapsed = timed_batch(runs[: args.scaling_flights], pool, workers + 1)
-        fpm[workers] = 60.0 * args.scaling_flights / elapsed
-        print(f"local pool, {workers} worker(s): {args.scaling_flights} flights in {elapsed:.1f} s = "
-              f"{fpm[workers]:.0f} flights/min (pool start-up {startup:.2f} s)")
-    print(f"speed-up 2 vs 1 workers: {fpm[2] / fpm[1]:.2f}x (target >= 1.8x)")
-
-    if not args.skip_dask:
+    (pool1, start1), (pool2, start2) = local_pool(1), local_pool(2)
+    print(f"pool start-up and warm-up: 1 worker {start1:.2f} s, 2 workers {start2:.2f} s")
+    samples: dict[str, list[tuple[float, float]]] = {"pool1": [], "pool2": [], "pool2_dask_n": [], "dask": []}
+    with pool1, pool2:
+        for _ in range(args.repeats):  # interleaved, so that a burst of load hits every variant alike
+            samples["pool1"].append(timed_batch(runs[: args.scaling_flights], pool1, 2))
+            samples["pool2"].append(timed_batch(runs[: args.scaling_flights], pool2, 3))
+        print("scaling (local process pool):")
+        best1 = _report("1 worker ", args.scaling_flights, samples["pool1"])
+        best2 = _report("2 workers", args.scaling_flights, samples["pool2"])
+        print(f"  speed-up 2 vs 1 workers: {best1 / best2:.2f}x (target >= 1.8x)")
+        if args.skip_dask:
+            return
         import distributed
 
         n = args.dask_flights
-        pool, _ = local_pool(2)
-        with pool:
-            t_pool = timed_batch(runs[:n], pool, 3)
         t0 = time.perf_counter()
         cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                            dashboard_address=None)
         with cluster, distributed.Client(cluster) as client:
             client.run(_warm)
-            startup = time.perf_counter() - t0
-            t_dask = timed_batch(runs[:n], client.get_executor(pure=False), 4)
-        print(f"{n} flights: local pool {t_pool:.1f} s, Dask {t_dask:.1f} s "
-              f"(cluster start-up and warm-up {startup:.2f} s, not counted)")
-        print(f"Dask overhead: {100.0 * (t_dask / t_pool - 1.0):+.1f}% (target <= +10%)")
+            print(f"Dask cluster start-up and warm-up {time.perf_counter() - t0:.2f} s (not counted)")
+            dask_ex = client.get_executor(pure=False)
+            for _ in range(args.repeats):
+                samples["pool2_dask_n"].append(timed_batch(runs[:n], pool2, 3))
+                samples["dask"].append(timed_batch(runs[:n], dask_ex, 4))
+            print("Dask vs local pool, 2 workers each:")
+            t_pool = _report("local pool", n, samples["pool2_dask_n"])
+            t_dask = _report("Dask      ", n, samples["dask"])
+        print(f"  Dask overhead: {100.0 * (t_dask / t_pool - 1.0):+.1f}% (target <= +10%)")
     print(f"after: {load()}")
 
 

@@ -3,11 +3,12 @@
 Attitude: the cascade PID, Han's ADRC and Gao's linear ADRC are tuned for one nominal objective on
 an undisturbed 5° pitch step: the same 10-90% rise time (RISE_TARGET_S = 0.2 s) and, at that rise
 time, the smallest ITAE over 2 s. Each controller has one "speed" gain, solved by root finding so
-the rise time is met exactly, and a few "shape" gains over which the ITAE is minimized (Nelder-Mead
-in log space, within bounds). The nominal ITAE alone rewards gains on the edge of stability or
-chattering between the torque limits, so every tuning must also pass the same `Guards`: it settles
-on a mismatched plant (inertia +25%, motor lag 0.045 s, 4 ms delay) with <= 20% overshoot, and it
-passes at most 0.05 N·m of torque noise from AHRS-level angle and gyro noise. The observer
+the rise time is met (within 0.5 ms), and a few "shape" gains over which the ITAE is minimized
+(Nelder-Mead in log space, within bounds). The nominal ITAE alone rewards gains on the edge of
+stability or chattering between the torque limits, so every tuning must also pass the same
+`Guards`: it settles (no limit cycle) on a mismatched plant (inertia +25%, motor lag 0.045 s, 4 ms
+delay) with <= 20% overshoot, and it passes at most 0.05 N·m of torque noise from AHRS-level angle
+and gyro noise. The observer
 bandwidth, which the undisturbed step cannot see, is not minimized over: the linear ADRC gets the
 highest ωo/ωc the guards allow and Han's ESO gets the same bandwidth in its linear zone.
 
@@ -181,9 +182,9 @@ def simulate_axis(kind: str, gains: Strict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def simulate_axis_perturbed(kind: str, gains: Strict) -> tuple[np.ndarray, np.ndarray]:
-    """The robustness case, over 3 s: inertia +25%, motor lag ×1.5 (0.045 s) and a 4 ms delay that
+    """The robustness case, over 4 s: inertia +25%, motor lag ×1.5 (0.045 s) and a 4 ms delay that
     the controller does not know of."""
-    r = run_axis(kind, gains, duration_s=3.0, inertia_b=1.25 * INERTIA_B, motor_tau_s=0.045, delay_s=0.004)
+    r = run_axis(kind, gains, duration_s=4.0, inertia_b=1.25 * INERTIA_B, motor_tau_s=0.045, delay_s=0.004)
     return r.t, r.theta
 
 
@@ -199,13 +200,19 @@ def torque_jitter(kind: str, gains: Strict) -> float:
 
 
 ROBUST_OVERSHOOT_MAX = 0.20
+RISE_TOLERANCE_S = 5e-4
 TORQUE_JITTER_MAX_NM = 0.05  # ≈ 0.11 N of rotor-thrust noise on a 0.225 m arm, 3% of hover thrust
 
 
-def settled(t: np.ndarray, m: StepMetrics) -> bool:
-    """Whether the response stayed within 2% of the step for the last quarter of the run (at least):
-    a slowly growing oscillation can sit inside the band at the very end by chance."""
-    return m.settle_s <= 0.75 * float(t[-1])
+SETTLED_BAND = 0.01
+
+
+def settled(t: np.ndarray, y: np.ndarray, step: float) -> bool:
+    """Whether the response stays within 1% of the step over the last quarter of the run. This also
+    rejects small limit cycles, which a 2% settling time can miss: the fal-based laws have their
+    highest gain near zero error, so they can oscillate with an amplitude that grows only slowly."""
+    tail = t >= 0.75 * float(t[-1])
+    return float(np.max(np.abs(y[tail] / step - 1.0))) <= SETTLED_BAND
 
 
 @dataclass(frozen=True)
@@ -222,17 +229,22 @@ class Guards:
     robust: tuple[Simulator, ...] = (simulate_axis_perturbed,)
     jitter: Callable[[str, Strict], float] = torque_jitter
 
-    def violation(self, kind: str, gains: Strict) -> tuple[float, StepMetrics, dict]:
-        """(total constraint violation, nominal metrics, guard numbers); violation 0 means feasible."""
+    def violation(self, kind: str, gains: Strict, target_s: float) -> tuple[float, StepMetrics, dict]:
+        """(total constraint violation, nominal metrics, guard numbers); violation 0 means feasible.
+
+        The rise time must be within RISE_TOLERANCE_S of target_s: where the rise time jumps with
+        the speed gain (a response with a shoulder near 90%) the root finder stops at the jump.
+        """
         t, y = self.sim(kind, gains)
         m = step_metrics(t, y, STEP_RAD, ITAE_WINDOW_S)
-        v = 0.0 if settled(t, m) else 1.0
+        v = 0.0 if settled(t, y, STEP_RAD) else 1.0
+        v += max(0.0, abs(m.rise_s - target_s) - RISE_TOLERANCE_S) / target_s
         robust = []
         for rs in self.robust:
             tr, yr = rs(kind, gains)
             mr = step_metrics(tr, yr, STEP_RAD, ITAE_WINDOW_S)
             robust.append(mr)
-            v += (0.0 if settled(tr, mr) else 1.0) + max(0.0, mr.overshoot - ROBUST_OVERSHOOT_MAX)
+            v += (0.0 if settled(tr, yr, STEP_RAD) else 1.0) + max(0.0, mr.overshoot - ROBUST_OVERSHOOT_MAX)
         jit = self.jitter(kind, gains)
         v += max(0.0, jit / TORQUE_JITTER_MAX_NM - 1.0)
         return v, m, {"robust": robust, "torque_jitter_nm": jit}
@@ -279,7 +291,8 @@ def adrc_family(eso_omega_o: float) -> Family:
     def build(speed: float, shape: Sequence[float]) -> AdrcGains:
         return _adrc(speed, (*shape, eso_omega_o))
 
-    starts = ((100.0, 20.0, 0.75, 0.75), (100.0, 20.0, 1.0, 1.0))
+    # Three starts: the paper's form (α1, α2 < 1), the linear one, and Han's (α1 < 1 < α2).
+    starts = ((100.0, 20.0, 0.75, 0.75), (100.0, 20.0, 1.0, 1.0), (30.0, 300.0, 0.5, 1.25))
     return Family(
         "adrc",
         build,
@@ -288,7 +301,7 @@ def adrc_family(eso_omega_o: float) -> Family:
         ((1.0, 1e4), (0.5, 1e3), (0.3, 1.5), (0.3, 1.5)),
         ("k1", "k2", "alpha1", "alpha2"),
         "r0",
-        f"speed: TD r0; shape: k1, k2, alpha1, alpha2 (two Nelder-Mead starts); fixed: ESO linear "
+        f"speed: TD r0; shape: k1, k2, alpha1, alpha2 (three Nelder-Mead starts); fixed: ESO linear "
         f"zone = linear ESO of the linear ADRC's bandwidth {eso_omega_o:.4g} rad/s (both ADRCs get "
         f"the same observer), ESO delta {ESO_DELTA} rad, NLSEF delta 0.01 rad, TD h0 = h",
     )
@@ -386,7 +399,7 @@ def tune_attitude(
         speed = solve_speed(guards.sim, fam, shape, target_s)
         if speed is None:
             return 10.0, math.inf
-        v, m, _ = guards.violation(kind, fam.build(speed, shape))
+        v, m, _ = guards.violation(kind, fam.build(speed, shape), target_s)
         return v, m.itae
 
     def cost(x: np.ndarray) -> float:
@@ -410,7 +423,7 @@ def tune_attitude(
     if speed is None:
         raise RuntimeError(f"{kind}: the rise-time target {target_s} s is out of reach")
     gains = fam.build(speed, shape)
-    v, m, guard = guards.violation(kind, gains)
+    v, m, guard = guards.violation(kind, gains, target_s)
     if v > 0.0:
         raise RuntimeError(f"{kind}: no tuning meets the guards (violation {v:.3g})")
     return {
@@ -489,7 +502,7 @@ def _step_cost(
     for t, y in runs:
         m = step_metrics(t, y, step, window)
         total += m.itae
-        violation += (0.0 if settled(t, m) else 1.0) + max(0.0, m.overshoot - OVERSHOOT_MAX)
+        violation += (0.0 if settled(t, y, step) else 1.0) + max(0.0, m.overshoot - OVERSHOOT_MAX)
         violation += max(0.0, m.final_error - final_error_max)
     return total if violation == 0.0 else 100.0 + violation
 
@@ -529,9 +542,7 @@ def tune_height() -> dict:
     if res.fun >= 100.0:
         raise RuntimeError("height: no gains meet the overshoot, final-error and speed limits")
     gains = _height_gains(np.exp(res.x))
-    metrics = {
-        k: step_metrics(*simulate_height(gains, mass_kg=m), 1.0, 10.0) for k, m in HEIGHT_CASES.items()
-    }
+    metrics = {k: step_metrics(*simulate_height(gains, mass_kg=m), 1.0, 10.0) for k, m in HEIGHT_CASES.items()}
     return {
         "gains": gains,
         "metrics": metrics["nominal"],
@@ -635,9 +646,7 @@ def tune_position() -> dict:
     if res.fun >= 100.0:
         raise RuntimeError("position: no gains meet the overshoot, final-error and noise limits")
     gains = _position_gains(np.exp(res.x))
-    metrics = {
-        k: step_metrics(*simulate_position(gains, **kw), 5.0, 10.0) for k, kw in POSITION_CASES.items()
-    }
+    metrics = {k: step_metrics(*simulate_position(gains, **kw), 5.0, 10.0) for k, kw in POSITION_CASES.items()}
     return {
         "gains": gains,
         "metrics": metrics["nominal"],
@@ -676,15 +685,16 @@ def write_yaml(results: dict[str, dict], path: Path = OUT_PATH) -> None:
     today = dt.date.today().isoformat()
     attitude_objective = (
         f"undisturbed {math.degrees(STEP_RAD):.0f} deg pitch step; 10-90% rise time {RISE_TARGET_S} s "
-        f"(solved exactly), minimum ITAE over {ITAE_WINDOW_S} s"
+        f"(solved for, within {RISE_TOLERANCE_S * 1e3:g} ms), minimum ITAE over {ITAE_WINDOW_S} s"
     )
     attitude_sim = (
         f"single rigid axis I*theta'' = tau, Iyy = {INERTIA_B[1]} kg m^2, motor lag 0.03 s, control 500 Hz "
         "(zero-order hold), physics 1 kHz, 2 ms measurement delay, no noise"
     )
     constraints = (
-        f"the same for all: the nominal response settles; with inertia +25%, motor lag 0.045 s and a 4 ms "
-        f"delay it settles with <= {100 * ROBUST_OVERSHOOT_MAX:.0f}% overshoot; the torque command's std "
+        f"the same for all: the nominal response settles (within 1% over the last quarter of the run); "
+        f"with inertia +25%, motor lag 0.045 s and a 4 ms delay it settles over 4 s with "
+        f"<= {100 * ROBUST_OVERSHOOT_MAX:.0f}% overshoot; the torque command's std "
         f"is <= {TORQUE_JITTER_MAX_NM} N m with angle noise {ANGLE_NOISE_RAD} rad and gyro noise "
         f"{RATE_NOISE_RPS} rad/s"
     )
@@ -729,8 +739,7 @@ def write_yaml(results: dict[str, dict], path: Path = OUT_PATH) -> None:
             "final error; tilt-setpoint noise <= 1 deg with 0.02 m position and 0.05 m/s velocity noise",
             "simulator": "point mass, thrust holding height, roll/pitch following setpoints with a 0.09 s "
             "first-order lag, control 50 Hz, physics 1 kHz",
-            "parametrization": "tuned: pos_p, vel_p, vel_i/vel_p in [0.01, 1] 1/s, vel_i_zone_m; "
-            "fixed: limits",
+            "parametrization": "tuned: pos_p, vel_p, vel_i/vel_p in [0.01, 1] 1/s, vel_i_zone_m; fixed: limits",
             "achieved": {k: _metrics_dict(m, "m") for k, m in res["cases"].items()},
             "tilt_jitter_deg": float(f"{math.degrees(res['tilt_jitter_rad']):.4g}"),
             "evaluations": res["evaluations"],

@@ -58,7 +58,10 @@ MAX_ERROR_LINES = 20  # validation errors shown before "... and N more"
 
 
 class SweepError(ScenarioError):
-    """A sweep file (or the scenarios it names) that cannot be used; names the file and the key path."""
+    """A batch that cannot start: a bad sweep file (named, with the key path), scenario, or option.
+
+    A ScenarioError, so that the command line reports it as bad input (exit code 2).
+    """
 
 
 class RunTimeout(Exception):
@@ -691,14 +694,12 @@ def _stop_local_workers() -> None:
 
 def main_batch(args: argparse.Namespace) -> int:
     """The `uavctl batch` command: 0 all runs finished, 1 some failed, 130 interrupted (2: bad input)."""
-    from uavctl.cli import UsageError
-
     if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers {args.workers}: must be at least 1")
+        raise SweepError(f"--workers {args.workers}: must be at least 1")
     if args.seeds is not None and args.seeds < 1:
-        raise UsageError(f"--seeds {args.seeds}: must be at least 1")
+        raise SweepError(f"--seeds {args.seeds}: must be at least 1")
     if args.run_timeout is not None and not args.run_timeout > 0:
-        raise UsageError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
+        raise SweepError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
     runs = plan_runs(args.spec, seeds=args.seeds, recording=not args.no_recording,
                      run_timeout_s=args.run_timeout)
     check_models(runs)
@@ -710,7 +711,7 @@ def main_batch(args: argparse.Namespace) -> int:
             if result.abandoned and not args.scheduler:
                 _stop_local_workers()
     except OSError as exc:  # the Dask scheduler cannot be reached
-        raise UsageError(f"--scheduler {args.scheduler}: {exc}") from None
+        raise SweepError(f"--scheduler {args.scheduler}: {exc}") from None
     outcomes = [r["outcome"] for r in result.rows if r["status"] == "done"]
     counts = ", ".join(f"{outcomes.count(o)} {o}" for o in dict.fromkeys(outcomes))
     print(f"{len(result.rows)}/{result.planned} runs finished ({result.skipped} from before): "

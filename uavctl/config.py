@@ -4,7 +4,7 @@ All config classes derive from `Strict`: unknown keys are errors, values are fro
 validation, and ints/floats are not silently parsed from strings ("3" is rejected).
 """
 
-from pydantic import BaseModel, ConfigDict, model_validator
+from pydantic import BaseModel, ConfigDict
 
 
 class Strict(BaseModel):
@@ -31,13 +31,6 @@ class RatesConfig(Strict):
     gnss: int = 10
     ultrasonic: int = 20
     log: int = 100
-
-    @model_validator(mode="after")
-    def _divide(self) -> "RatesConfig":
-        for name in type(self).model_fields:
-            if name != "physics":
-                self.period_ticks(name)
-        return self
 
     def period_ticks(self, name: str) -> int:
         """Physics ticks between two updates of `name`; raises ValueError if the rate does not divide."""

@@ -254,6 +254,11 @@ class StreamInterference:
         """The extra latencies (ticks) of this stream's delay events."""
         return [a.extra_ticks for a in self._events if a.extra_ticks]
 
+    @property
+    def window_ticks(self) -> tuple[int, int]:
+        """[lo, hi): the ticks some event window covers (covers(k) is lo <= k < hi; (0, 0) if none)."""
+        return self._lo, self._hi
+
     def covers(self, k: int) -> bool:
         """Whether any event window contains tick k."""
         return self._lo <= k < self._hi

@@ -151,6 +151,9 @@ class Plant:
         self._quat = d.sensor("quat").data
         self._vel = d.sensor("linvel").data
         self._range = d.sensor("sonar").data
+        # accel then gyro, one view when MuJoCo stores them next to each other (for `imu_values`)
+        acc_adr, gyro_adr = int(m.sensor("accel").adr[0]), int(m.sensor("gyro").adr[0])
+        self._imu_view = d.sensordata[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
         self._ground_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == 0}
         self._last_vz = 0.0
         self.reset()
@@ -260,25 +263,30 @@ class Plant:
     def range_m(self) -> float:
         return float(self._range[0])
 
+    def imu_values(self) -> list[float]:
+        """specific_force_b then gyro_b as 6 floats in a new list: the IMU's truth in one call (500 Hz)."""
+        v = self._imu_view
+        return v.tolist() if v is not None else self._acc.tolist() + self._gyro.tolist()
+
     @property
     def rotor_thrusts_n(self) -> np.ndarray:
         """Thrust each rotor produces now (after the motor lag)."""
         return self.data.act.copy()
 
     def euler_rad(self) -> tuple[float, float, float]:
-        q = self._quat
-        return quat_to_euler(q[0], q[1], q[2], q[3])
+        w, x, y, z = self._quat.tolist()
+        return quat_to_euler(w, x, y, z)
 
     def truth(self) -> TrueState:
         return TrueState(
-            t_s=self.t_s,
-            pos_w=self.pos_w,
-            vel_w=self.vel_w,
-            quat_wb=self.quat_wb,
-            euler_rad=np.array(self.euler_rad()),
-            omega_b=self.omega_b,
-            specific_force_b=self.specific_force_b,
-            range_m=self.range_m,
+            float(self.data.time),
+            self._pos.copy(),
+            self._vel.copy(),
+            self._quat.copy(),
+            np.array(self.euler_rad()),
+            self._gyro.copy(),
+            self._acc.copy(),
+            float(self._range[0]),
         )
 
     # --- outcome -------------------------------------------------------------------------------
@@ -288,8 +296,8 @@ class Plant:
         Call it at a steady rate; the impact speed is the vertical speed at the previous call, so that a
         touchdown is judged by how fast the vehicle was coming down, not by the contact's rebound.
         """
-        q = self._quat
-        cos_tilt = 1.0 - 2.0 * (q[1] * q[1] + q[2] * q[2])
+        _, qx, qy, _ = self._quat.tolist()
+        cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         vz_before = self._last_vz
         self._last_vz = float(self._vel[2])
         if cos_tilt < math.cos(self.crash_limits.max_tilt_rad):

@@ -170,7 +170,10 @@ def fig_height(run: Run, log: FlightLog, path: Path) -> Path:
         ax.plot(t, log.est_z, color=COLORS.get(log.estimator, "tab:olive"), lw=1.2,
                 label=f"{log.estimator} (flown)")
     ax.plot(t, log.true_pos_w[:, 2], color=COLORS["truth"], lw=1.0, ls="--", label="truth")
-    _limit_to(ax, log.true_pos_w[:, 2], log.height_ekf)
+    # the raw data's spread is the point of the figure, but not its rare outliers (metres off)
+    raw = np.concatenate([h[np.isfinite(h)] for h in (log.meas_baro_z, log.meas_range_z, log.meas_gnss_z)])
+    spread = np.percentile(raw, [1.0, 99.0]) if raw.size else np.array([])
+    _limit_to(ax, log.true_pos_w[:, 2], log.height_ekf, spread, margin=0.1)
     ax.set(xlabel="time (s)", ylabel="height (m)", title=_title(run, "Height before and after filtering"))
     ax.legend(loc="best", fontsize=8, ncols=2)
     return _save(fig, path)
@@ -277,6 +280,9 @@ def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]
         key = f"{r.scenario} {r.result.get('controller')}-{r.result.get('estimator')}"
         key += f" {json.dumps(others, sort_keys=True)}" if others else ""
         groups.setdefault(key, {}).setdefault(json.dumps(r.params.get(param), default=str), []).append(r)
+    # a small sideways offset per group, so that error bars at the same x do not hide each other
+    span = (max(position.values()) - min(position.values())) or 1.0
+    shift = {key: (gi - (len(groups) - 1) / 2) * 0.012 * span for gi, key in enumerate(sorted(groups))}
     ncols = min(3, len(metrics))
     nrows = math.ceil(len(metrics) / ncols)
     fig = Figure(figsize=(4.2 * ncols, 3.4 * nrows + 0.6), layout="constrained")
@@ -292,7 +298,7 @@ def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]
             if pts:
                 pts.sort()
                 px, pm, ps = (np.array(c) for c in zip(*pts, strict=True))
-                ax.errorbar(px, pm, yerr=ps, marker="o", ms=4, capsize=3, lw=1.2,
+                ax.errorbar(px + shift[key], pm, yerr=ps, marker="o", ms=4, capsize=3, lw=1.2,
                             color=f"C{gi % 10}", label=key if ax is axes[0] else None)
         ax.set(xlabel=param, ylabel=title, title=title)
         if not numeric:
@@ -466,7 +472,7 @@ def _markdown(root: Path, runs: list[Run], by_scenario: dict[str, list[Run]],
         for r in worst:
             value = _number(lookup(r.result, metric)) if metric else None
             rec = f"[flight.rrd]({_rel(r.recording, root)})" if r.recording else "no recording"
-            rows.append([scenario, f"[{r.label()}]({_rel(r.run_dir / 'result.json', root)})",
+            rows.append([scenario, f"[{_rel(r.run_dir, root)}]({_rel(r.run_dir / 'result.json', root)})",
                          str(r.result.get("outcome")), f"{metric.removeprefix('metrics.')} = {value:.3g}"
                          if metric and value is not None else "-", rec])
     lines += [*_md_table(["scenario", "run", "outcome", "by", "recording"], rows), ""]

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, Field, ValidationError, model_validator
+from pydantic import BaseModel, Field, ValidationError, field_validator, model_validator
 
 from uavctl.config import RatesConfig, Strict
 from uavctl.control.gains import (
@@ -176,6 +176,14 @@ class Scenario(Strict):
     estimator: EstimatorConfig = Field(default_factory=EstimatorConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
     source_hash: str = ""  # sha256 of the file and overrides it was loaded from (set by the loader)
+
+    @field_validator("rates_hz")
+    @classmethod
+    def _rates_divide(cls, rates: RatesConfig) -> RatesConfig:
+        for name in RatesConfig.model_fields:
+            if name != "physics":
+                rates.period_ticks(name)
+        return rates
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:

@@ -208,6 +208,7 @@ class _Sensor:
         self.period = timing.period
         self.latency = timing.latency
         self._itf = timing.itf
+        self._itf_lo, self._itf_hi = timing.itf.window_ticks
         self._dt = timing.dt_s
         self._held: list[float] | None = None
         self._queue: list[tuple[int, object]] = []  # (due tick, message), in sample order
@@ -223,7 +224,7 @@ class _Sensor:
 
     def _sample(self, k: int) -> tuple[object | None, int]:
         t = k * self._dt
-        if not self._itf.covers(k):
+        if not self._itf_lo <= k < self._itf_hi:  # StreamInterference.covers(k), inlined
             values = self._measure(t, None)
             if values is None:
                 return None, 0
@@ -288,22 +289,28 @@ class _Imu(_Sensor):
         # quantization to the ADC LSB (an LSB of 0: not quantized)
         self._quantized = cfg.accel_lsb > 0.0 and cfg.gyro_lsb > 0.0
         self._qa, self._qg = cfg.accel_lsb, cfg.gyro_lsb
+        self._next_noise = self._noise.next
+        # the true specific force and rates as one list of 6 floats (a plant may offer it in one call)
+        fast = getattr(plant, "imu_values", None)
+        self._truth = fast if fast is not None else self._truth_from_properties
+
+    def _truth_from_properties(self) -> list[float]:
+        p = self._plant
+        return p.specific_force_b.tolist() + p.gyro_b.tolist()
 
     def _measure(self, t: float, fx: Effects | None) -> list[float]:
-        f = self._plant.specific_force_b.tolist()
-        g = self._plant.gyro_b.tolist()
-        e = self._noise.next()
+        truth = self._truth()
+        e = self._next_noise()
         qa, qg = self._qa, self._qg
         if fx is None and self._quantized:  # the common path, unrolled
             return [
-                round((f[0] + e[0]) / qa) * qa,
-                round((f[1] + e[1]) / qa) * qa,
-                round((f[2] + e[2]) / qa) * qa,
-                round((g[0] + e[3]) / qg) * qg,
-                round((g[1] + e[4]) / qg) * qg,
-                round((g[2] + e[5]) / qg) * qg,
+                round((truth[0] + e[0]) / qa) * qa,
+                round((truth[1] + e[1]) / qa) * qa,
+                round((truth[2] + e[2]) / qa) * qa,
+                round((truth[3] + e[3]) / qg) * qg,
+                round((truth[4] + e[4]) / qg) * qg,
+                round((truth[5] + e[5]) / qg) * qg,
             ]
-        truth = f + g
         if fx is None:
             x = [tr + ei for tr, ei in zip(truth, e, strict=True)]
         else:
@@ -493,17 +500,23 @@ class SensorSuite:
             timing("ultrasonic", "ultrasonic", c.ultrasonic.latency_s),
         )
         sensors = (self._imu, self._mag, self._baro, self._rtk, self._range)
+        self._sensors = sensors
+        self._slow_next_k = 0  # min of next_k over the sensors other than the IMU
         ticks = [s.period for s in sensors] + [s.latency for s in sensors]
         ticks += [d for s in itf.values() for d in s.delay_ticks]
         self.tick_divisor = math.gcd(*ticks)
 
     def poll(self, k: int) -> Measurements:
         """The samples delivered at physics tick k (None where nothing is due or the sample is lost)."""
-        imu = self._imu.poll(k) if k >= self._imu.next_k else None
-        mag = self._mag.poll(k) if k >= self._mag.next_k else None
-        baro = self._baro.poll(k) if k >= self._baro.next_k else None
-        gnss = self._rtk.poll(k) if k >= self._rtk.next_k else None
-        rng = self._range.poll(k) if k >= self._range.next_k else None
+        s_imu, s_mag, s_baro, s_rtk, s_range = self._sensors
+        imu = s_imu.poll(k) if k >= s_imu.next_k else None
+        if k < self._slow_next_k:  # the common tick: none of the slower sensors has anything to do
+            return _EMPTY if imu is None else Measurements(imu)  # type: ignore[arg-type]
+        mag = s_mag.poll(k) if k >= s_mag.next_k else None
+        baro = s_baro.poll(k) if k >= s_baro.next_k else None
+        gnss = s_rtk.poll(k) if k >= s_rtk.next_k else None
+        rng = s_range.poll(k) if k >= s_range.next_k else None
+        self._slow_next_k = min(s_mag.next_k, s_baro.next_k, s_rtk.next_k, s_range.next_k)
         if imu is None and mag is None and baro is None and gnss is None and rng is None:
             return _EMPTY
         return Measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]

@@ -2,31 +2,32 @@
 # Each block: the objective it was tuned for, the simulator, the numbers achieved, the gains.
 ladrc:
   date: '2026-12-13'
-  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved exactly), minimum ITAE over 2.0 s
-  constraints: 'the same for all: the nominal response settles; with inertia +25%, motor lag 0.045 s and a 4 ms
-    delay it settles with <= 20% overshoot; the torque command''s std is <= 0.05 N m with angle noise 0.0005 rad
-    and gyro noise 0.0054 rad/s'
-  simulator: single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
+  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved for, within 0.5 ms), minimum ITAE over
+    2.0 s
+  constraints: 'the same for all: the nominal response settles (within 1% over the last quarter of the run); with
+    inertia +25%, motor lag 0.045 s and a 4 ms delay it settles over 4 s with <= 20% overshoot; the torque command''s
+    std is <= 0.05 N m with angle noise 0.0005 rad and gyro noise 0.0054 rad/s'
+  simulator: single rigid axis I*theta'' = tau, Iyy = 0.0175 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
     hold), physics 1 kHz, 2 ms measurement delay, no noise
   parametrization: 'speed: omega_c; omega_o/omega_c in [2, 10] set as high as the guards allow (the nominal ITAE
     does not depend on it)'
   tuned:
-    omega_c: 15.2206
-    omega_o/omega_c: 2.84749
+    omega_c: 15.6373
+    omega_o/omega_c: 6.75335
   achieved:
     rise_time_s: 0.2
     overshoot_pct: 0.0
-    itae_rad_s2: 0.00123278
-    settling_2pct_s: 0.404
+    itae_rad_s2: 0.00117076
+    settling_2pct_s: 0.394
     final_error_pct: 0.0
   achieved_perturbed:
-    rise_time_s: 0.10817
-    overshoot_pct: 15.6316
-    itae_rad_s2: 0.00837977
-    settling_2pct_s: 2.143
-    final_error_pct: 0.77385
-  torque_jitter_nm: 0.01219
-  evaluations: 33
+    rise_time_s: 0.1012
+    overshoot_pct: 12.9614
+    itae_rad_s2: 0.00640498
+    settling_2pct_s: 1.887
+    final_error_pct: 0.0092
+  torque_jitter_nm: 0.04709
+  evaluations: 11
   gains:
     torque_max_rp_nm: 1.5
     torque_max_yaw_nm: 0.2
@@ -34,48 +35,49 @@ ladrc:
     rate_limit_yaw_rps: 2.0
     actuator_tau_s: 0.03
     axis:
-      omega_c: 15.2206
-      omega_o: 43.3404
+      omega_c: 15.6373
+      omega_o: 105.604
       b0_scale: 1.0
 pid:
   date: '2026-12-13'
-  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved exactly), minimum ITAE over 2.0 s
-  constraints: 'the same for all: the nominal response settles; with inertia +25%, motor lag 0.045 s and a 4 ms
-    delay it settles with <= 20% overshoot; the torque command''s std is <= 0.05 N m with angle noise 0.0005 rad
-    and gyro noise 0.0054 rad/s'
-  simulator: single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
+  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved for, within 0.5 ms), minimum ITAE over
+    2.0 s
+  constraints: 'the same for all: the nominal response settles (within 1% over the last quarter of the run); with
+    inertia +25%, motor lag 0.045 s and a 4 ms delay it settles over 4 s with <= 20% overshoot; the torque command''s
+    std is <= 0.05 N m with angle noise 0.0005 rad and gyro noise 0.0054 rad/s'
+  simulator: single rigid axis I*theta'' = tau, Iyy = 0.0175 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
     hold), physics 1 kHz, 2 ms measurement delay, no noise
   parametrization: 'speed: angle_p_rp; shape: rate_rp.kp, rate_rp.kd; fixed: rate_rp.ki = 1.333*kp (PX4 default
     ratio), derivative low-pass 30 Hz (PX4 IMU_DGYRO_CUTOFF)'
   tuned:
-    angle_p_rp: 8.53442
-    rate_rp.kp: 80.1387
-    rate_rp.kd: 0.446281
+    angle_p_rp: 9.32998
+    rate_rp.kp: 104.056
+    rate_rp.kd: 0.224049
   achieved:
     rise_time_s: 0.2
     overshoot_pct: 0.0
-    itae_rad_s2: 0.00110422
-    settling_2pct_s: 0.407
-    final_error_pct: 0.03508
+    itae_rad_s2: 0.000938203
+    settling_2pct_s: 0.39
+    final_error_pct: 0.02024
   achieved_perturbed:
-    rise_time_s: 0.20531
-    overshoot_pct: 0.0
-    itae_rad_s2: 0.00194293
-    settling_2pct_s: 0.542
-    final_error_pct: 0.05249
-  torque_jitter_nm: 0.02325
-  evaluations: 91
+    rise_time_s: 0.17299
+    overshoot_pct: 5.0464
+    itae_rad_s2: 0.00191738
+    settling_2pct_s: 0.85
+    final_error_pct: 8.0e-05
+  torque_jitter_nm: 0.0166
+  evaluations: 118
   gains:
     torque_max_rp_nm: 1.5
     torque_max_yaw_nm: 0.2
     rate_limit_rp_rps: 3.5
     rate_limit_yaw_rps: 2.0
-    angle_p_rp: 8.53442
+    angle_p_rp: 9.32998
     angle_p_yaw: 3.0
     rate_rp:
-      kp: 80.1387
-      ki: 106.852
-      kd: 0.446281
+      kp: 104.056
+      ki: 138.741
+      kd: 0.224049
       d_cutoff_hz: 30.0
       i_limit: 10.0
     rate_yaw:
@@ -85,35 +87,36 @@ pid:
       i_limit: 5.0
 adrc:
   date: '2026-12-13'
-  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved exactly), minimum ITAE over 2.0 s
-  constraints: 'the same for all: the nominal response settles; with inertia +25%, motor lag 0.045 s and a 4 ms
-    delay it settles with <= 20% overshoot; the torque command''s std is <= 0.05 N m with angle noise 0.0005 rad
-    and gyro noise 0.0054 rad/s'
-  simulator: single rigid axis I*theta'' = tau, Iyy = 0.025 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
+  objective: undisturbed 5 deg pitch step; 10-90% rise time 0.2 s (solved for, within 0.5 ms), minimum ITAE over
+    2.0 s
+  constraints: 'the same for all: the nominal response settles (within 1% over the last quarter of the run); with
+    inertia +25%, motor lag 0.045 s and a 4 ms delay it settles over 4 s with <= 20% overshoot; the torque command''s
+    std is <= 0.05 N m with angle noise 0.0005 rad and gyro noise 0.0054 rad/s'
+  simulator: single rigid axis I*theta'' = tau, Iyy = 0.0175 kg m^2, motor lag 0.03 s, control 500 Hz (zero-order
     hold), physics 1 kHz, 2 ms measurement delay, no noise
-  parametrization: 'speed: TD r0; shape: k1, k2, alpha1, alpha2 (two Nelder-Mead starts); fixed: ESO linear zone
-    = linear ESO of the linear ADRC''s bandwidth 43.34 rad/s (both ADRCs get the same observer), ESO delta 0.01
+  parametrization: 'speed: TD r0; shape: k1, k2, alpha1, alpha2 (three Nelder-Mead starts); fixed: ESO linear zone
+    = linear ESO of the linear ADRC''s bandwidth 105.6 rad/s (both ADRCs get the same observer), ESO delta 0.01
     rad, NLSEF delta 0.01 rad, TD h0 = h'
   tuned:
-    r0: 2.63118
-    k1: 10.6832
-    k2: 717.068
-    alpha1: 0.334519
-    alpha2: 1.39742
+    r0: 2.25174
+    k1: 5.93932
+    k2: 149.171
+    alpha1: 0.490223
+    alpha2: 1.5
   achieved:
     rise_time_s: 0.2
-    overshoot_pct: 0.4153
-    itae_rad_s2: 0.00172287
-    settling_2pct_s: 0.326
-    final_error_pct: 5.0e-05
+    overshoot_pct: 2.9993
+    itae_rad_s2: 0.0024635
+    settling_2pct_s: 0.471
+    final_error_pct: 9.0e-05
   achieved_perturbed:
-    rise_time_s: 0.1845
-    overshoot_pct: 0.5595
-    itae_rad_s2: 0.00176506
-    settling_2pct_s: 0.323
-    final_error_pct: 0.00129
-  torque_jitter_nm: 0.04995
-  evaluations: 412
+    rise_time_s: 0.18644
+    overshoot_pct: 2.2282
+    itae_rad_s2: 0.00260494
+    settling_2pct_s: 0.646
+    final_error_pct: 0.0
+  torque_jitter_nm: 0.05
+  evaluations: 559
   gains:
     torque_max_rp_nm: 1.5
     torque_max_yaw_nm: 0.2
@@ -121,16 +124,16 @@ adrc:
     rate_limit_yaw_rps: 2.0
     actuator_tau_s: 0.03
     axis:
-      r0: 2.63118
-      k1: 10.6832
-      k2: 717.068
-      alpha1: 0.334519
-      alpha2: 1.39742
+      r0: 2.25174
+      k1: 5.93932
+      k2: 149.171
+      alpha1: 0.490223
+      alpha2: 1.5
       delta: 0.01
       eso_delta: 0.01
-      beta01: 130.021
-      beta02: 563.518
-      beta03: 2574.42
+      beta01: 316.812
+      beta02: 3345.66
+      beta03: 37242.8
       b0_scale: 1.0
 height:
   date: '2026-12-13'

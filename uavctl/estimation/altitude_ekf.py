@@ -55,6 +55,10 @@ _H_BARO = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
 _H_HEIGHT = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
 _H_VZ = np.array([[0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
 _H_AZ = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
+# The state indices where each of these rows is 1 (the others are 0), for the exact shortcuts below.
+_UNIT_ROWS = {
+    id(h): tuple(np.flatnonzero(h[0]).tolist()) for h in (_H_ACCEL, _H_BARO, _H_HEIGHT, _H_VZ, _H_AZ)
+}
 
 
 class EkfConfig(Strict):
@@ -122,10 +126,24 @@ class AltitudeFilter(ExtendedKalmanFilter):
         self.Q = q
 
     def predict_x(self, u: object = 0) -> None:
-        """Eq. 17: X(k+1|k) = X + f(X)Δt + A·f(X)·Δt²/2."""
+        """Eq. 17: X(k+1|k) = X + f(X)Δt + A·f(X)·Δt²/2.
+
+        With f(X) = A·X = [vz, az, 0, 0, 0, 0] and A·f(X) = [az, 0, ...] (A only shifts entries), written
+        out per element with the same operations numpy would do, so the result is bit-identical.
+        """
         dt = self._dt
-        fx = self.f(self.x)
-        self.x = self.x + fx * dt + (_A @ fx) * (0.5 * dt * dt)
+        c = 0.5 * dt * dt
+        x0, x1, x2, x3, x4, x5 = self.x[:, 0].tolist()
+        self.x = np.array(
+            [
+                [x0 + x1 * dt + x2 * c],
+                [x1 + x2 * dt + 0.0 * c],
+                [x2 + 0.0 * dt + 0.0 * c],
+                [x3 + 0.0 * dt + 0.0 * c],
+                [x4 + 0.0 * dt + 0.0 * c],
+                [x5 + 0.0 * dt + 0.0 * c],
+            ]
+        )
 
     def innovation(self, z: float, h: np.ndarray, r: float) -> tuple[float, float]:
         """Innovation y = z − h·x and its variance S = h·P·hᵀ + r, for the gate."""
@@ -140,13 +158,31 @@ class AltitudeFilter(ExtendedKalmanFilter):
         x += K·(z − h·x), P = (I − K·h)·P·(I − K·h)ᵀ + K·r·Kᵀ. The scalar S needs no matrix
         inverse, which makes one update about three times cheaper than the general call.
         """
-        pht = self.P @ h.T
-        s = (h @ pht).item() + r
-        k = pht / s
-        y = z - (h @ self.x).item()
+        idx = _UNIT_ROWS.get(id(h))
+        if idx is None:  # a general row
+            pht = self.P @ h.T
+            s = (h @ pht).item() + r
+            k = pht / s
+            y = z - (h @ self.x).item()
+        else:
+            # h has ones at `idx` and zeros elsewhere: P·hᵀ, h·P·hᵀ and h·x are sums of the selected
+            # entries, exactly what the matrix products give (a product with 0 or 1 is exact).
+            p, x = self.P, self.x
+            if len(idx) == 1:
+                (i,) = idx
+                pht = p[:, i : i + 1].copy()
+                s = pht.item(i) + r
+                y = z - x.item(i)
+            else:
+                i, j = idx
+                pht = p[:, i : i + 1] + p[:, j : j + 1]
+                s = (pht.item(i) + pht.item(j)) + r
+                y = z - (x.item(i) + x.item(j))
+            k = pht / s
         self.x = self.x + k * y
-        ikh = self._I - k @ h
-        self.P = ikh @ self.P @ ikh.T + (k @ k.T) * r
+        # k·h and k·kᵀ have one product per entry: the broadcast products equal the matrix products.
+        ikh = self._I - k * h
+        self.P = ikh @ self.P @ ikh.T + (k * k.T) * r
         self.y, self.S, self.K = y, s, k
 
 

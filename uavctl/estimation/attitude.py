@@ -86,6 +86,9 @@ def rotate_inv(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, fl
     return rotate((w, -x, -y, -z), v)
 
 
+_array = np.array
+
+
 def _wrap_pi(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
@@ -129,8 +132,8 @@ class Ahrs:
         attitude_estimator_q does with ATT_ACC_COMP, the reference for the accelerometer then becomes
         the expected specific force a_w + g·ẑ instead of g·ẑ.
         """
-        ax, ay, az = (float(c) for c in accel_w)
-        self._motion_acc_w = (ax, ay, az)
+        ax, ay, az = accel_w
+        self._motion_acc_w = (float(ax), float(ay), float(az))
 
     @property
     def gyro_bias_rad_s(self) -> tuple[float, float, float]:
@@ -159,12 +162,17 @@ class Ahrs:
         self._q = quat_from_euler(roll, pitch, yaw)
 
     def update(self, imu: ImuSample, mag: MagSample | None = None) -> AttitudeEstimate:
-        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new)."""
+        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new).
+
+        Hot path (500 Hz): `rotate`, `rotate_inv`, `euler_from_quat` and `_estimate` are inlined with
+        the same operations in the same order, so the numbers are bit-identical to calling them.
+        """
         cfg = self.config
         ax, ay, az = imu.accel_b.tolist()
         gx, gy, gz = imu.gyro_b.tolist()
-        dt = cfg.dt_s if self._t is None else imu.t_s - self._t
-        self._t = imu.t_s
+        t_s = imu.t_s
+        dt = cfg.dt_s if self._t is None else t_s - self._t
+        self._t = t_s
         g = cfg.gravity_mps2
         norm = math.sqrt(ax * ax + ay * ay + az * az)
         cx, cy, cz = self._motion_acc_w
@@ -184,43 +192,56 @@ class Ahrs:
                     self._align_mag = mag
             if not gravity_seen or self._align_sum[3] < cfg.align_samples:
                 level = (1.0, 0.0, 0.0, 0.0)
-                est, self._accel_w = _estimate(imu.t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
+                est, self._accel_w = _estimate(t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
                 return est
             sx, sy, sz, n = self._align_sum
             self._align(sx / n, sy / n, sz / n, self._align_mag)
         w, x, y, z = self._q  # type: ignore[misc]
         # World up seen in the body: the third row of R (for the yaw correction below).
         ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
-        # Direction the accelerometer should read: R^T·(a_w + g·ẑ)/|a_w + g·ẑ| (= û when not accelerating).
-        px, py, pz = rotate_inv((w, x, y, z), (cx / ref_norm, cy / ref_norm, cz / ref_norm))
+        # Direction the accelerometer should read: R^T·(a_w + g·ẑ)/|a_w + g·ẑ| (= û when not accelerating),
+        # rotate_inv inlined (R^T = R of the conjugate; negations are exact).
+        vx, vy, vz = cx / ref_norm, cy / ref_norm, cz / ref_norm
+        px = (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + w * z) * vy + 2.0 * (x * z - w * y) * vz
+        py = 2.0 * (x * y - w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z + w * x) * vz
+        pz = 2.0 * (x * z + w * y) * vx + 2.0 * (y * z - w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz
         # Unscaled errors: ea from the accelerometer, em from the magnetometer (body frame).
-        ea = (0.0, 0.0, 0.0)
-        em = (0.0, 0.0, 0.0)
+        ea0 = ea1 = ea2 = em0 = em1 = em2 = 0.0
         if gravity_seen:
             # ea = â × p̂ rotates the estimate so that p̂ moves toward the measured direction â.
             inv = 1.0 / norm
             nx, ny, nz = ax * inv, ay * inv, az * inv
-            ea = (ny * pz - nz * py, nz * px - nx * pz, nx * py - ny * px)
+            ea0, ea1, ea2 = ny * pz - nz * py, nz * px - nx * pz, nx * py - ny * px
         if mag is not None:
             mx, my, mz = mag.field_b.tolist()
             self._mag_b, self._mag_t = (mx, my, mz), mag.t_s
-        if self._mag_b is not None and imu.t_s - self._mag_t <= cfg.mag_hold_s:
+        mag_b = self._mag_b
+        if mag_b is not None and t_s - self._mag_t <= cfg.mag_hold_s:
             # The magnetometer is slower than the IMU: its last sample is held for mag_hold_s so the
             # yaw gain is kp_mag whatever the rates. Heading error about world z (reference minus
-            # measured heading), mapped to the body as R^T·(0, 0, δ) = δ·û.
-            hx, hy, _ = rotate((w, x, y, z), self._mag_b)
+            # measured heading), mapped to the body as R^T·(0, 0, δ) = δ·û. (rotate inlined.)
+            bx, by, bz = mag_b
+            hx = (1.0 - 2.0 * (y * y + z * z)) * bx + 2.0 * (x * y - w * z) * by + 2.0 * (x * z + w * y) * bz
+            hy = 2.0 * (x * y + w * z) * bx + (1.0 - 2.0 * (x * x + z * z)) * by + 2.0 * (y * z - w * x) * bz
             if hx != 0.0 or hy != 0.0:
                 d = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
-                em = (d * ux, d * uy, d * uz)
+                em0, em1, em2 = d * ux, d * uy, d * uz
         ka, km = cfg.kp_accel, cfg.kp_mag
-        ex, ey, ez = ka * ea[0] + km * em[0], ka * ea[1] + km * em[1], ka * ea[2] + km * em[2]
+        ex, ey, ez = ka * ea0 + km * em0, ka * ea1 + km * em1, ka * ea2 + km * em2
         b = self._bias
-        e2 = (ea[0] + em[0]) ** 2 + (ea[1] + em[1]) ** 2 + (ea[2] + em[2]) ** 2
+        s0, s1, s2 = ea0 + em0, ea1 + em1, ea2 + em2
+        e2 = s0**2 + s1**2 + s2**2
         if cfg.ki > 0.0 and dt > 0.0 and e2 <= cfg.bias_learn_max_err_rad**2:
             # The integral learns only near convergence: a large initial error would wind it up.
+            # (min(max(v, -lim), lim) written out: the same result for every float, NaN included.)
             lim, kk = cfg.bias_limit_rad_s, cfg.ki * dt
-            for i in range(3):
-                b[i] = min(max(b[i] + kk * (ea[i] + em[i]), -lim), lim)
+            nlim = -lim
+            v = b[0] + kk * s0
+            b[0] = lim if lim < (v := nlim if nlim > v else v) else v
+            v = b[1] + kk * s1
+            b[1] = lim if lim < (v := nlim if nlim > v else v) else v
+            v = b[2] + kk * s2
+            b[2] = lim if lim < (v := nlim if nlim > v else v) else v
         ox, oy, oz = gx + b[0], gy + b[1], gz + b[2]
         if dt > 0.0:
             # Exact quaternion step for a constant rate: q ← q ⊗ (cos(|ω|dt/2), sin(|ω|dt/2)·ω/|ω|).
@@ -238,9 +259,21 @@ class Ahrs:
                 )
                 inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
                 w, x, y, z = w * inv, x * inv, y * inv, z * inv
-        self._q = (w, x, y, z)
-        est, self._accel_w = _estimate(imu.t_s, self._q, (ox, oy, oz), (ax, ay, az), g, "ahrs")
-        return est
+        q = self._q = (w, x, y, z)
+        # _estimate inlined: f_w = R·f_b; accel_up = f_w,z − g; euler_from_quat.
+        xx, yy, zz = x * x, y * y, z * z
+        fx = (1.0 - 2.0 * (yy + zz)) * ax + 2.0 * (x * y - w * z) * ay + 2.0 * (x * z + w * y) * az
+        fy = 2.0 * (x * y + w * z) * ax + (1.0 - 2.0 * (xx + zz)) * ay + 2.0 * (y * z - w * x) * az
+        fz = 2.0 * (x * z - w * y) * ax + 2.0 * (y * z + w * x) * ay + (1.0 - 2.0 * (xx + yy)) * az
+        sp = 2.0 * (w * y - z * x)
+        euler = (
+            math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (xx + yy)),
+            math.asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp),
+            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (yy + zz)),
+        )
+        up = fz - g
+        self._accel_w = (fx, fy, up)
+        return AttitudeEstimate(t_s, _array(q), _array(euler), _array((ox, oy, oz)), up, "ahrs")
 
 
 def _estimate(
