@@ -93,6 +93,15 @@ def test_each_controller_follows_a_5_degree_step_on_each_axis(tuned, kind, axis)
 
 
 @pytest.mark.parametrize("kind", KINDS)
+def test_a_combined_step_on_all_axes_with_coupling(tuned, kind):
+    """Roll, pitch and yaw at once, so that the ZYX kinematics and the gyroscopic term couple them."""
+    sp = np.radians([5.0, -5.0, 10.0])
+    euler = fly(make_attitude_controller(kind, tuned[kind], DT_CTRL, INERTIA), sp, 3.0)
+    assert np.all(np.abs(euler[-200:].mean(axis=0) - sp) < 0.01 * np.abs(sp))
+    assert np.all(np.abs(euler).max(axis=0) < 1.25 * np.abs(sp))
+
+
+@pytest.mark.parametrize("kind", KINDS)
 def test_yaw_turns_the_short_way_across_pi(tuned, kind):
     ctrl = make_attitude_controller(kind, tuned[kind], DT_CTRL, INERTIA)
     start, target = math.pi - 0.05, -math.pi + 0.05

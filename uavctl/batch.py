@@ -210,7 +210,7 @@ def expand_sweep(
     problems: dict[tuple[int, str], list[dict[str, Any]]] = {}  # (scenario index, error) -> override sets
     runs: list[RunSpec] = []
     for i, rel in enumerate(spec.scenarios):
-        scn_path = p.parent / rel
+        scn_path = Path(os.path.normpath(p.parent / rel))
         for params in _param_sets(spec):
             try:
                 scn = load_scenario(scn_path, {**spec.overrides, **params})

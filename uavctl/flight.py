@@ -37,7 +37,7 @@ from uavctl.sensors import SensorSuite
 
 RUNAWAY_DISTANCE_M = 1000.0  # farther than this from the start: diverged
 RUNAWAY_SPEED_MPS = 100.0
-MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
+MOTION_ACC_ALPHA = 1.0  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
 _FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
 
@@ -150,8 +150,9 @@ class Flight:
         alt_est = AltitudeEstimate(0.0, z_home, 0.0, 0.0, 0.0, 0.0, "none")
         hor_est = self.horizontal.estimate()
         pending: list[HeightSample] = []
+        pending_gnss = None  # the newest GNSS sample since the last estimator step
         motion_acc = np.zeros(2)
-        acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
+        acc_up_sum, acc_x_sum, acc_y_sum, acc_n = 0.0, 0.0, 0.0, 0
         collective = plant.hover_thrust_n * 4 if not scn.vehicle.start_on_ground else 0.0
         torque = np.zeros(3)
         thrusts = np.full(4, collective / 4)
@@ -170,19 +171,25 @@ class Flight:
             meas = self.sensors.poll(k)
             self.disturbances.apply(plant, k)
             # 2. estimators
+            source = self.ahrs if self.ahrs is not None else self.truth_attitude
+            new_attitude = False
             if meas.imu is not None and self.ahrs is not None:
                 att_est = self.ahrs.update(meas.imu, meas.mag)
-                acc_up_sum += att_est.accel_up_mps2
-                acc_xy_sum += self.ahrs.accel_xy_w()
-                acc_n += 1
-            if self.ahrs is None and k % p_imu == 0:
+                new_attitude = True
+            elif self.ahrs is None and k % p_imu == 0:
                 att_est = self.truth_attitude.estimate(plant.truth())
+                new_attitude = True
+            if new_attitude:  # accumulate its accelerations for the 100 Hz estimators
+                ax, ay = source.accel_xy_w()
                 acc_up_sum += att_est.accel_up_mps2
+                acc_x_sum += ax
+                acc_y_sum += ay
                 acc_n += 1
             if meas.baro is not None:
                 pending.append(heights.from_baro(meas.baro))
                 last["baro"] = meas.baro.height_m
             if meas.gnss is not None:
+                pending_gnss = meas.gnss
                 h = heights.from_gnss(meas.gnss)
                 if h is not None:
                     pending.append(h)
@@ -194,22 +201,21 @@ class Flight:
                 last["range"] = h.z_m
             if k % p_est == 0:
                 acc_up = acc_up_sum / acc_n if acc_n else None
-                acc_xy = acc_xy_sum / acc_n if acc_n else None
+                acc_xy = np.array([acc_x_sum / acc_n, acc_y_sum / acc_n]) if acc_n else None
                 for est in self.altitude.values():
                     est.step(t, acc_up, pending)
                 v_prev = hor_est.vel_xy_mps
-                hor_est = self.horizontal.step(t, acc_xy, meas.gnss)
+                hor_est = self.horizontal.step(t, acc_xy, pending_gnss)
+                pending_gnss = None
                 if self.ahrs is not None:
                     # GNSS-aided motion acceleration for the AHRS (d/dt of the filtered velocity, low-passed)
                     a_xy = (hor_est.vel_xy_mps - v_prev) * rates.estimator
                     motion_acc += MOTION_ACC_ALPHA * (a_xy - motion_acc)
                     self.ahrs.set_motion_acceleration((motion_acc[0], motion_acc[1], 0.0))
-                if active is not None:
-                    alt_est = active.estimate()
-                else:  # the labelled "truth" estimator
-                    alt_est = _true_altitude(plant, t, att_est.accel_up_mps2)
+                # the labelled "truth" estimator when no estimator closes the loop
+                alt_est = active.estimate() if active is not None else _true_altitude(plant, t, acc_up or 0.0)
                 pending = []
-                acc_up_sum, acc_xy_sum, acc_n = 0.0, np.zeros(2), 0
+                acc_up_sum, acc_x_sum, acc_y_sum, acc_n = 0.0, 0.0, 0.0, 0
             # 3. setpoints and the height loop
             if self.plan is not None and k % p_pos == 0:
                 x, y = hor_est.pos_xy_m

@@ -109,9 +109,7 @@ class NonlinearEso:
 
     __slots__ = ("b0", "beta01", "beta02", "beta03", "delta", "h", "z1", "z2", "z3")
 
-    def __init__(
-        self, beta01: float, beta02: float, beta03: float, b0: float, delta: float, h: float
-    ) -> None:
+    def __init__(self, beta01: float, beta02: float, beta03: float, b0: float, delta: float, h: float) -> None:
         self.beta01 = beta01
         self.beta02 = beta02
         self.beta03 = beta03
@@ -206,9 +204,7 @@ class _AxisBase:
     eso: NonlinearEso | LinearEso
     td: TrackingDifferentiator | None = None
 
-    def __init__(
-        self, h: float, b0: float, u_max: float, rate_limit: float, actuator_tau: float, wrap: bool
-    ) -> None:
+    def __init__(self, h: float, b0: float, u_max: float, rate_limit: float, actuator_tau: float, wrap: bool) -> None:
         if not (h > 0.0 and b0 > 0.0 and u_max > 0.0 and rate_limit > 0.0 and actuator_tau >= 0.0):
             raise ValueError("h, b0, u_max and rate_limit must be positive, actuator_tau not negative")
         self.h = h

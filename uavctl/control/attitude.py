@@ -51,8 +51,7 @@ class PidAttitude:
         torque_max = (gains.torque_max_rp_nm, gains.torque_max_rp_nm, gains.torque_max_yaw_nm)
         rate_gains = (gains.rate_rp, gains.rate_rp, gains.rate_yaw)
         self.rate_pids = tuple(
-            Pid.from_gains(g, dt_s, -t / i, t / i)
-            for g, t, i in zip(rate_gains, torque_max, self.inertia, strict=True)
+            Pid.from_gains(g, dt_s, -t / i, t / i) for g, t, i in zip(rate_gains, torque_max, self.inertia, strict=True)
         )
 
     def reset(self) -> None:
@@ -95,7 +94,5 @@ def make_attitude_controller(
         raise ValueError(f"attitude controller kind {kind!r}: allowed are {sorted(classes)}")
     cls, gains_cls = classes[kind]
     if not isinstance(gains, gains_cls):
-        raise TypeError(
-            f"attitude controller {kind!r} needs {gains_cls.__name__}, got {type(gains).__name__}"
-        )
+        raise TypeError(f"attitude controller {kind!r} needs {gains_cls.__name__}, got {type(gains).__name__}")
     return cls(gains, dt_s, inertia_b)

@@ -5,11 +5,14 @@ ranges, so a bad value in a scenario is an error naming the field. The controlle
 into plain floats when they are built: nothing here is touched in the per-step code.
 `load_tuned_gains()` reads the gains that `tools/tune.py` found (tuned_gains.yaml next to this file,
 with the objective each was tuned for); the models' defaults are those values rounded, as tuned on
-2026-12-13 for the nominal vehicle (Iyy 0.025 kg·m², 1.5 kg), so a model built from scratch flies.
+2026-12-13 for models/quad_plus.xml (Ixx = Iyy = 0.0175 kg·m², 1.5 kg), so a model built from
+scratch flies. The attitude gains are in angular-acceleration units (torque = I·...), so they carry
+over to another inertia passed to the controller.
 """
 
 from __future__ import annotations
 
+import functools
 from importlib import resources
 from typing import Annotated
 
@@ -59,22 +62,22 @@ class AdrcAxisGains(Strict):
     alpha1, alpha2: NLSEF exponents, (0, 2]; Han's form has 0 < α1 < 1 < α2.
     delta: NLSEF linear zone of fal, rad, (0, 1]. eso_delta: ESO linear zone of fal, rad, (0, 1].
     beta01 (1/s), beta02, beta03: ESO gains, > 0; None uses Han's 1/h, 1/(1.6 h^1.5), 1/(8.6 h^2.2)
-      (≈150 rad/s of observer bandwidth at 500 Hz: noisy). The defaults put the linear zone at 43 rad/s
+      (≈150 rad/s of observer bandwidth at 500 Hz: noisy). The defaults put the linear zone at 106 rad/s
       (`adrc.eso_betas_for_bandwidth`).
     b0_scale: b0 = b0_scale / I, dimensionless, [0.1, 10]; 1 means the inertia is known.
     """
 
-    r0: Annotated[float, Field(gt=0.0, le=1e5)] = 2.6
+    r0: Annotated[float, Field(gt=0.0, le=1e5)] = 2.25
     h0_s: Annotated[float, Field(gt=0.0, le=1.0)] | None = None
-    k1: Annotated[float, Field(gt=0.0, le=1e6)] = 10.7
-    k2: Annotated[float, Field(gt=0.0, le=1e4)] = 717.0
-    alpha1: Annotated[float, Field(gt=0.0, le=2.0)] = 0.335
-    alpha2: Annotated[float, Field(gt=0.0, le=2.0)] = 1.4
+    k1: Annotated[float, Field(gt=0.0, le=1e6)] = 5.94
+    k2: Annotated[float, Field(gt=0.0, le=1e4)] = 149.0
+    alpha1: Annotated[float, Field(gt=0.0, le=2.0)] = 0.49
+    alpha2: Annotated[float, Field(gt=0.0, le=2.0)] = 1.5
     delta: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
     eso_delta: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
-    beta01: Pos | None = 130.0
-    beta02: Pos | None = 564.0
-    beta03: Pos | None = 2570.0
+    beta01: Pos | None = 317.0
+    beta02: Pos | None = 3350.0
+    beta03: Pos | None = 37200.0
     b0_scale: Annotated[float, Field(ge=0.1, le=10.0)] = 1.0
 
 
@@ -102,8 +105,8 @@ class LinearAdrcAxisGains(Strict):
     b0_scale: b0 = b0_scale / I, dimensionless, [0.1, 10].
     """
 
-    omega_c: Annotated[float, Field(gt=0.0, le=200.0)] = 15.2
-    omega_o: Annotated[float, Field(gt=0.0, le=1000.0)] = 43.3
+    omega_c: Annotated[float, Field(gt=0.0, le=200.0)] = 15.6
+    omega_o: Annotated[float, Field(gt=0.0, le=1000.0)] = 106.0
     b0_scale: Annotated[float, Field(ge=0.1, le=10.0)] = 1.0
 
 
@@ -147,9 +150,9 @@ class PidAttitudeGains(AttitudeLimits):
       bound the body-rate setpoints).
     """
 
-    angle_p_rp: Annotated[float, Field(gt=0.0, le=100.0)] = 8.5
+    angle_p_rp: Annotated[float, Field(gt=0.0, le=100.0)] = 9.33
     angle_p_yaw: Annotated[float, Field(gt=0.0, le=100.0)] = 3.0
-    rate_rp: PidGains = PidGains(kp=80.0, ki=107.0, kd=0.45, d_cutoff_hz=30.0, i_limit=10.0)
+    rate_rp: PidGains = PidGains(kp=104.0, ki=139.0, kd=0.224, d_cutoff_hz=30.0, i_limit=10.0)
     rate_yaw: PidGains = PidGains(kp=15.0, ki=5.0, kd=0.0, i_limit=5.0)
 
 
@@ -169,7 +172,7 @@ class HeightGains(Strict):
 
     pos: PidGains = PidGains(kp=2.0)
     vel: PidGains = PidGains(kp=6.0, ki=0.001, i_limit=3.0)
-    acc: PidGains = PidGains(kp=0.5, ki=5.5, i_limit=3.0)
+    acc: PidGains = PidGains(kp=0.5, ki=5.51, i_limit=3.0)
     vz_max_up_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 2.5
     vz_max_down_mps: Annotated[float, Field(gt=0.0, le=10.0)] = 1.5
     az_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 5.0
@@ -211,7 +214,15 @@ TUNED_GAINS_FILE = "tuned_gains.yaml"
 
 
 def load_tuned_gains() -> dict[str, Strict]:
-    """The gains in tuned_gains.yaml (written by tools/tune.py), validated; keys as GAIN_MODELS."""
+    """The gains in tuned_gains.yaml (written by tools/tune.py), validated; keys as GAIN_MODELS.
+
+    The file is read once per process; the models are frozen, the dict is a fresh copy each call.
+    """
+    return dict(_read_tuned_gains())
+
+
+@functools.cache
+def _read_tuned_gains() -> dict[str, Strict]:
     text = resources.files("uavctl.control").joinpath(TUNED_GAINS_FILE).read_text(encoding="utf-8")
     data = yaml.safe_load(text)
     return {key: model.model_validate(data[key]["gains"]) for key, model in GAIN_MODELS.items()}

@@ -4,8 +4,9 @@ z structure: height PD -> vertical-speed PI -> vertical-acceleration PID -> coll
 The commanded acceleration is fed forward and the acceleration loop corrects it from the measured
 vertical acceleration (the estimator's az), so a wrong hover thrust or a payload is absorbed by the
 inner integrators: in steady state the acceleration loop's integral needs az_sp = 0, which the
-outer P loops only give at zero speed and height error, so it alone removes the steady-state error. Thrust = m·(g + a_cmd)/(cosφ·cosθ) (eq. 9, z row, solved for the thrust), with the
-tilt compensation capped at a maximum tilt, then limited. Runs at the height rate (100 Hz).
+outer P loops only give at zero speed and height error, so it alone removes the steady-state error.
+Thrust = m·(g + a_cmd)/(cosφ·cosθ) (eq. 9, z row, solved for the thrust), with the tilt
+compensation capped at a maximum tilt, then limited. Runs at the height rate (100 Hz).
 """
 
 from __future__ import annotations

@@ -58,9 +58,7 @@ class Pid:
         self.last_meas: float | None = None
 
     @classmethod
-    def from_gains(
-        cls, gains: PidGains, dt_s: float, out_min: float = -math.inf, out_max: float = math.inf
-    ) -> Pid:
+    def from_gains(cls, gains: PidGains, dt_s: float, out_min: float = -math.inf, out_max: float = math.inf) -> Pid:
         """A PID with the gains of a PidGains block."""
         return cls(gains.kp, gains.ki, gains.kd, dt_s, out_min, out_max, gains.d_cutoff_hz, gains.i_limit)
 

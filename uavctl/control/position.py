@@ -27,15 +27,11 @@ class WaypointPlan:
     turns true once it has been held.
     """
 
-    def __init__(
-        self, waypoints: Sequence[Sequence[float]], acceptance_radius_m: float, hold_s: float = 0.0
-    ) -> None:
+    def __init__(self, waypoints: Sequence[Sequence[float]], acceptance_radius_m: float, hold_s: float = 0.0) -> None:
         if not waypoints:
             raise ValueError("a waypoint plan needs at least one waypoint")
         if acceptance_radius_m <= 0.0 or hold_s < 0.0:
-            raise ValueError(
-                f"need acceptance_radius_m > 0 and hold_s >= 0, got {acceptance_radius_m}, {hold_s}"
-            )
+            raise ValueError(f"need acceptance_radius_m > 0 and hold_s >= 0, got {acceptance_radius_m}, {hold_s}")
         self.waypoints = [tuple(float(c) for c in w) for w in waypoints]
         if any(len(w) != 3 for w in self.waypoints):
             raise ValueError("each waypoint is (x, y, z) in m")
@@ -106,9 +102,7 @@ class PositionController:
         """Clear the velocity loop's integral."""
         self.ix = self.iy = 0.0
 
-    def update(
-        self, pos_sp_xy: Sequence[float], est: HorizontalEstimate, yaw_rad: float
-    ) -> tuple[float, float]:
+    def update(self, pos_sp_xy: Sequence[float], est: HorizontalEstimate, yaw_rad: float) -> tuple[float, float]:
         """Position setpoint (x, y) in m, estimate, estimated yaw (rad) -> (roll_sp, pitch_sp), rad."""
         x, y = est.pos_xy_m.tolist()
         vx, vy = est.vel_xy_mps.tolist()
