@@ -45,9 +45,12 @@ def test_x_layout_mixes_too():
 )
 def test_mix_then_unmix_is_identity_when_unsaturated(collective, tx, ty, tz):
     m = Mixer(*_plus())
-    t = m.mix(collective, np.array([tx, ty, tz]))
-    if np.all(t > 1e-9) and np.all(t < 8 - 1e-9):
-        assert m.unmix(t) == pytest.approx([collective, tx, ty, tz], abs=1e-9)
+    wrench = np.array([collective, tx, ty, tz])
+    t = m.mix(collective, wrench[1:])
+    ideal = m.B_inv @ wrench  # the exact allocation, before any saturation handling
+    if np.all(ideal >= 0.0) and np.all(ideal <= 8.0):
+        assert m.unmix(t) == pytest.approx(wrench, abs=1e-9)
+        assert t == pytest.approx(ideal, abs=1e-9)
     assert np.all(t >= -1e-12) and np.all(t <= 8 + 1e-12)
 
 
