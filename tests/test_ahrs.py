@@ -74,7 +74,8 @@ def test_alignment_on_the_mean_of_the_first_samples() -> None:
     q = np.array(quat_from_euler(math.radians(-15), math.radians(25), math.radians(-120)))
     ahrs = Ahrs(SCENE_FIELD)  # no initial attitude: align on the first align_samples samples
     n = AhrsConfig().align_samples
-    stream = imu_stream(*still(q, n * DT), SCENE_FIELD, 2)
+    bias = (0.004, -0.003, 0.002)
+    stream = imu_stream(*still(q, n * DT), SCENE_FIELD, 2, bias)
     for k, (imu, mag) in enumerate(stream):
         est = ahrs.update(imu, mag)
         if k < n - 1:
@@ -82,6 +83,8 @@ def test_alignment_on_the_mean_of_the_first_samples() -> None:
     # 50 samples average the 0.5° per-sample accelerometer noise down to ~0.07°
     assert angle_between(est.quat_wb, q) < math.radians(1.0)
     assert est.source == "ahrs"
+    # and the mean gyro reading at rest is taken as the gyro bias (σ of the mean 0.5 mrad/s)
+    np.testing.assert_allclose(ahrs.gyro_bias_rad_s, bias, atol=1.5e-3)
 
 
 def test_motion_acceleration_keeps_an_accelerating_tilt() -> None:
@@ -120,19 +123,21 @@ def test_yaw_comes_from_the_magnetometer(field_w) -> None:
 
 
 def test_tracks_a_rotating_body() -> None:
-    # GIVEN a body yawing at 0.5 rad/s while rolling ±15° at 0.5 Hz (true attitude integrated finely)
+    # GIVEN a body at rest for the alignment, then yawing at 0.5 rad/s while rolling ±15° at 0.5 Hz
+    # (true attitude integrated finely)
     n = round(20.0 / DT)
+    rest = AhrsConfig().align_samples
     q = np.array(quat_from_euler(0.0, 0.0, 0.0))
     qs, ws = [], []
     for k in range(n):
-        t = k * DT
-        w = np.array([math.radians(15) * math.pi * math.cos(math.pi * t), 0.0, 0.5])
+        t = (k - rest) * DT
+        w = np.array([math.radians(15) * math.pi * math.cos(math.pi * t), 0.0, 0.5]) if k >= rest else np.zeros(3)
         qs.append(q)
         ws.append(w)
         for _ in range(10):  # body-rate integration, q̇ = ½ q ⊗ (0, ω)
             q = q + 0.5 * qmul(q, np.array([0.0, *w])) * (DT / 10)
             q = q / np.linalg.norm(q)
-    ahrs = Ahrs(SCENE_FIELD, FAST)
+    ahrs = Ahrs(SCENE_FIELD, FAST.model_copy(update={"align_samples": rest}))
     errs = [
         angle_between(ahrs.update(imu, mag).quat_wb, qt)
         for (imu, mag), qt in zip(imu_stream(qs, ws, SCENE_FIELD, 4), qs, strict=True)

@@ -29,8 +29,9 @@ class AhrsConfig(Strict):
     multirotor's accelerometer sees its own accelerations, so it is trusted only slowly); [0, 50]."""
     kp_mag: Annotated[float, Field(ge=0.0, le=50.0)] = 0.1
     """rad/s per rad, yaw correction from the magnetometer (PX4 ATT_W_MAG 0.1); [0, 50]."""
-    align_samples: Annotated[int, Field(ge=1, le=10000)] = 50
-    """Samples averaged for the initial roll/pitch/yaw alignment (0.1 s at 500 Hz); [1, 10000]."""
+    align_samples: Annotated[int, Field(ge=1, le=10000)] = 250
+    """Samples averaged for the initial roll/pitch/yaw alignment and gyro bias, taken at rest (0.5 s at
+    500 Hz, within the flight's 1 s hold); [1, 10000]."""
     ki: Annotated[float, Field(ge=0.0, le=10.0)] = 0.1
     """rad/s^2 per unit error, gyro-bias integral gain; [0, 10]."""
     bias_limit_rad_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.05
@@ -120,7 +121,8 @@ class Ahrs:
         self._mag_b: tuple[float, float, float] | None = None  # last magnetometer sample, body
         self._mag_t = -math.inf
         self._motion_acc_w = (0.0, 0.0, 0.0)  # m/s^2, world acceleration of the vehicle (aiding)
-        self._align_sum = [0.0, 0.0, 0.0, 0.0]  # accelerometer sums and count for the initial alignment
+        # accelerometer sums, count and gyro sums for the initial (at-rest) alignment
+        self._align_sum = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self._align_mag: MagSample | None = None
 
     def set_motion_acceleration(self, accel_w: Sequence[float]) -> None:
@@ -181,21 +183,27 @@ class Ahrs:
         gravity_seen = norm > 0.0 and abs(norm - ref_norm) <= cfg.accel_norm_tol * g
         if self._q is None:
             # Initial alignment on the mean of the first samples that show gravity (MuJoCo's very first
-            # sample reads 0), so that one sample's noise does not set the starting tilt.
+            # sample reads 0), so that one sample's noise does not set the starting tilt. The vehicle is
+            # at rest then (the flight's hold phase), so the mean gyro reading is its bias, as PX4's
+            # start-up gyro calibration takes it.
             if gravity_seen:
                 acc = self._align_sum
                 acc[0] += ax
                 acc[1] += ay
                 acc[2] += az
                 acc[3] += 1.0
+                acc[4] += gx
+                acc[5] += gy
+                acc[6] += gz
                 if mag is not None:
                     self._align_mag = mag
             if not gravity_seen or self._align_sum[3] < cfg.align_samples:
                 level = (1.0, 0.0, 0.0, 0.0)
                 est, self._accel_w = _estimate(t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
                 return est
-            sx, sy, sz, n = self._align_sum
+            sx, sy, sz, n, bx, by, bz = self._align_sum
             self._align(sx / n, sy / n, sz / n, self._align_mag)
+            self._bias = [-bx / n, -by / n, -bz / n]
         w, x, y, z = self._q  # type: ignore[misc]
         # World up seen in the body: the third row of R (for the yaw correction below).
         ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
