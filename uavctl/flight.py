@@ -30,7 +30,7 @@ from uavctl.estimation import heights, make_altitude_estimators
 from uavctl.estimation.attitude import TruthAttitude, make_ahrs
 from uavctl.estimation.horizontal import HorizontalEstimator
 from uavctl.flightlog import HEIGHT_SOURCES, FlightLog, Step, Window
-from uavctl.messages import AltitudeEstimate, HeightSample
+from uavctl.messages import AltitudeEstimate, HeightSample, TrueState
 from uavctl.plant import CrashLimits, Plant
 from uavctl.scenario import Scenario, altitude_at, attitude_schedule
 from uavctl.sensors import SensorSuite
@@ -144,6 +144,7 @@ class Flight:
 
         active = self.altitude.get(self.estimator_kind)
         start = plant.pos_w
+        start_xyz = tuple(start.tolist())
         z_home = float(start[2])
         yaw_hold = math.radians(scn.vehicle.start_yaw_deg)
         att_est = self.truth_attitude.estimate(plant.truth()) if self.ahrs is None else self.ahrs.initial()
@@ -161,6 +162,7 @@ class Flight:
         z_sp = altitude_at(scn.setpoints, 0.0)
         att_i = 0
         feed_back = getattr(self.attitude_ctrl, "applied", None)
+        side_by_side = [(s[f"height_{name}"], est) for name, est in self.altitude.items()]
         last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
         row = 0
 
@@ -261,8 +263,8 @@ class Flight:
                 s["est_source"][row] = _SOURCE_CODE[alt_est.source]
                 s["est_euler"][row] = att_est.euler_rad
                 s["est_pos_xy"][row] = hor_est.pos_xy_m
-                for name in ("ekf", "complementary", "raw"):
-                    s[f"height_{name}"][row] = self.altitude[name].estimate().z_m
+                for column, est in side_by_side:
+                    column[row] = est.estimate().z_m
                 s["sp_pos_w"][row] = (sp_xy[0], sp_xy[1], z_sp)
                 s["sp_euler"][row] = sp_euler
                 s["cmd_collective"][row] = collective
@@ -275,7 +277,7 @@ class Flight:
                 if sink is not None and (row - sent) * p_log * dt >= 0.1:
                     sink(sent, row)
                     sent = row
-                outcome = self._outcome(truth, start) if flying else None
+                outcome = self._outcome(truth, start_xyz) if flying else None
                 if outcome is not None:
                     log.outcome, log.outcome_cause = outcome
                     log.outcome_time_s = t
@@ -292,13 +294,16 @@ class Flight:
         log.trim()
         return log
 
-    def _outcome(self, truth, start: np.ndarray) -> tuple[str, str] | None:
+    def _outcome(self, truth: TrueState, start: tuple[float, float, float]) -> tuple[str, str] | None:
         """("crashed" | "diverged", cause) when the flight has ended badly, else None."""
-        if not (np.isfinite(truth.pos_w).all() and np.isfinite(truth.vel_w).all()):
+        px, py, pz = truth.pos_w.tolist()
+        vx, vy, vz = truth.vel_w.tolist()
+        if not all(map(math.isfinite, (px, py, pz, vx, vy, vz))):
             return "diverged", "non-finite state"
-        if np.linalg.norm(truth.pos_w - start) > RUNAWAY_DISTANCE_M:
+        sx, sy, sz = start
+        if math.hypot(px - sx, py - sy, pz - sz) > RUNAWAY_DISTANCE_M:
             return "diverged", f"more than {RUNAWAY_DISTANCE_M:.0f} m from the start"
-        if np.linalg.norm(truth.vel_w) > RUNAWAY_SPEED_MPS:
+        if math.hypot(vx, vy, vz) > RUNAWAY_SPEED_MPS:
             return "diverged", f"faster than {RUNAWAY_SPEED_MPS:.0f} m/s"
         cause = self.plant.check_crash()
         return ("crashed", cause) if cause else None

@@ -16,7 +16,7 @@ KEY_METRICS: tuple[tuple[str, str], ...] = (
     ("alt loss m", "metrics.altitude.max_altitude_loss_m"),
     ("est z RMS m", "metrics.estimate.height_rms_error_m"),
     ("est lag s", "metrics.estimate.height_lag_s"),
-    ("jitter N·m/s", "metrics.control.jitter_total"),
+    ("jitter N·m/s", "metrics.jitter.sum"),
 )
 
 
