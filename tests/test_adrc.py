@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -212,3 +213,53 @@ def test_han_eso_gains_are_used_when_none_are_given():
     assert (axis.eso.beta01, axis.eso.beta02, axis.eso.beta03) == pytest.approx(
         (1 / h, 1 / (1.6 * h**1.5), 1 / (8.6 * h**2.2))
     )
+
+
+def _reference_update(axis, setpoint: float, y: float) -> float:
+    """AdrcAxis / LinearAdrcAxis.update composed from the building blocks they write out inline."""
+    y, u_eso = axis._eso_input(y)
+    z1, z2, z3 = axis.eso.update(y, u_eso)
+    sp = axis._limit_setpoint(setpoint)
+    if isinstance(axis, AdrcAxis):
+        v1, v2 = axis.td.update(sp)
+        u0 = axis.k1 * fal(v1 - z1, axis.alpha1, axis.delta) + axis.k2 * fal(v2 - z2, axis.alpha2, axis.delta)
+        u = (u0 - z3) / axis.b0
+    else:
+        u = (axis.kp * (sp - z1) - axis.kd * z2 - z3) / axis.b0
+    axis.u = min(max(u, -axis.u_max), axis.u_max)
+    return axis.u
+
+
+@pytest.mark.parametrize("wrap", [False, True])
+@pytest.mark.parametrize("kind", ["adrc", "ladrc"])
+def test_inlined_axis_update_is_bit_identical_to_its_building_blocks(kind, wrap):
+    """Steps, noise and saturation drive fal and fhan through both branches; every output and state
+    must agree to the last bit."""
+    h, b0 = 0.002, 40.0
+
+    def make():
+        if kind == "adrc":
+            # r0 high enough for the TD to settle between steps (fhan's |y| < d branch)
+            return AdrcAxis(AdrcAxisGains(r0=100.0), h, b0, 0.3, 6.0, actuator_tau=0.02, wrap=wrap)
+        return LinearAdrcAxis(LinearAdrcAxisGains(), h, b0, 0.3, 6.0, actuator_tau=0.02, wrap=wrap)
+
+    fast, ref = make(), make()
+    rng = np.random.default_rng(7)
+    y = ydot = 0.0
+    setpoint = 0.0
+    for k in range(3000):
+        if k % 400 == 0:
+            setpoint = float(rng.uniform(-1.5, 1.5)) + (math.pi if wrap else 0.0)
+        meas = math.remainder(y, 2 * math.pi) if wrap else y
+        meas += float(rng.normal(0.0, 0.01))
+        u = fast.update(setpoint, meas)
+        assert u == _reference_update(ref, setpoint, meas)
+        if k % 7 == 0:  # the mixer delivered less
+            fast.applied(0.5 * u)
+            ref.applied(0.5 * u)
+        ydot += b0 * fast.u * h + float(rng.normal(0.0, 0.05))
+        y += ydot * h
+        states = [(a.eso.z1, a.eso.z2, a.eso.z3, a.sp, a.u_act) for a in (fast, ref)]
+        if kind == "adrc":
+            states = [s + (a.td.v1, a.td.v2) for s, a in zip(states, (fast, ref), strict=True)]
+        assert states[0] == states[1]

@@ -3,6 +3,7 @@ and real short flights on a local process pool and on a real local Dask cluster 
 
 from __future__ import annotations
 
+import ctypes
 import io
 import json
 import math
@@ -59,6 +60,20 @@ def fake_run(scn, out_dir, controller, estimator, seed, recording=True, live=Fal
 def slow_fake_run(scn, out_dir, controller, estimator, seed, recording=True, live=False, scenario_file=None):
     time.sleep(0.3)
     return fake_run(scn, out_dir, controller, estimator, seed, recording, live, scenario_file)
+
+
+def blas_threads() -> list[int]:
+    """Thread counts of the OpenBLAS libraries loaded in this process (numpy's, scipy's)."""
+    out = []
+    for line in Path("/proc/self/maps").read_text().splitlines():
+        if "openblas" in line.lower() and line.split()[-1].startswith("/"):
+            lib = ctypes.CDLL(line.split()[-1])
+            for name in ("openblas_get_num_threads", "scipy_openblas_get_num_threads64_",
+                         "scipy_openblas_get_num_threads"):
+                if hasattr(lib, name):
+                    out.append(getattr(lib, name)())
+                    break
+    return sorted(set(out))
 
 
 # --- helpers --------------------------------------------------------------------------------------------
@@ -324,6 +339,14 @@ def test_ctrl_c_cancels_pending_runs_and_keeps_what_finished(tmp_path, two_scena
     assert [r["run_id"] for r in batch.read_summary(out)] == done
     for r in runs:
         assert (out / r.run_id / "result.json").is_file() == (r.run_id in done)
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="finds the libraries through /proc")
+def test_pool_workers_run_blas_single_threaded():
+    import scipy.linalg  # noqa: F401 (loads scipy's OpenBLAS too)
+
+    with ProcessPoolExecutor(1, initializer=batch._worker_init, initargs=(os.getpid(),)) as ex:
+        assert ex.submit(blas_threads).result() == [1]
 
 
 # --- real flights ----------------------------------------------------------------------------------------

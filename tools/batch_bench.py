@@ -72,20 +72,41 @@ def _tree_s() -> float:
     return total
 
 
-def timed_batch(runs: list[batch.RunSpec], executor: Executor, slots: int) -> tuple[float, float]:
-    """(wall seconds, CPUs busy with other work meanwhile) for the batch, into a fresh directory."""
+def _own_s() -> float:
+    c = psutil.Process().cpu_times()
+    return c.user + c.system
+
+
+def timed_batch(runs: list[batch.RunSpec], executor: Executor, slots: int) -> tuple[float, float, float]:
+    """(wall s, CPUs other processes kept busy, CPUs the driver used) for the batch, into a fresh dir."""
     out = Path(tempfile.mkdtemp(prefix="uavctl-bench-"))
     try:
-        busy0, tree0, t0 = _busy_s(), _tree_s(), time.perf_counter()
+        busy0, tree0, own0, t0 = _busy_s(), _tree_s(), _own_s(), time.perf_counter()
         result = batch.run_batch(runs, out, executor, max_in_flight=slots, progress=_Silent())
         elapsed = time.perf_counter() - t0
         others = max(0.0, (_busy_s() - busy0) - (_tree_s() - tree0)) / elapsed
+        driver = (_own_s() - own0) / elapsed
     finally:
         shutil.rmtree(out, ignore_errors=True)
     bad = [r["error"] for r in result.rows if r["status"] != "done"]
     if bad:
         raise RuntimeError(f"{len(bad)} runs failed, first: {bad[0]}")
-    return elapsed, others
+    return elapsed, others, driver
+
+
+def _spin(n: int) -> int:
+    """Pure-Python CPU work: the machine's own scaling ceiling for comparison."""
+    s = 0
+    for i in range(n):
+        s += i * i % 7
+    return s
+
+
+def timed_spin(executor: Executor, tasks: int, n: int = 1_000_000) -> tuple[float, float, float]:
+    busy0, tree0, t0 = _busy_s(), _tree_s(), time.perf_counter()
+    list(executor.map(_spin, [n] * tasks))
+    elapsed = time.perf_counter() - t0
+    return elapsed, max(0.0, (_busy_s() - busy0) - (_tree_s() - tree0)) / elapsed, 0.0
 
 
 def local_pool(workers: int) -> tuple[ProcessPoolExecutor, float]:
@@ -100,12 +121,14 @@ def load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
-def _report(name: str, flights: int, samples: list[tuple[float, float]]) -> float:
-    """Print min and median wall time of the repeats (and the others' CPU load); return the min."""
-    walls = sorted(w for w, _ in samples)
-    others = ", ".join(f"{o:.2f}" for _, o in samples)
-    print(f"  {name}: {flights} flights, best {walls[0]:.2f} s = {60.0 * flights / walls[0]:.0f} flights/min, "
-          f"median {statistics.median(walls):.2f} s (CPUs used by other processes per repeat: {others})")
+def _report(name: str, flights: int, samples: list[tuple[float, float, float]], unit: str = "flights") -> float:
+    """Print min and median wall time of the repeats, others' and the driver's CPU load; return the min."""
+    walls = sorted(w for w, _, _ in samples)
+    others = ", ".join(f"{o:.2f}" for _, o, _ in samples)
+    driver = max(d for _, _, d in samples)
+    print(f"  {name}: {flights} {unit}, best {walls[0]:.2f} s = {60.0 * flights / walls[0]:.0f} {unit}/min, "
+          f"median {statistics.median(walls):.2f} s (CPUs used by other processes per repeat: {others}"
+          + (f"; driver at most {driver:.2f} CPU)" if driver else ")"))
     return walls[0]
 
 
@@ -124,11 +147,17 @@ def main() -> None:
     runs = make_runs(args.scenario, args.duration, max(args.scaling_flights, args.dask_flights))
     (pool1, start1), (pool2, start2) = local_pool(1), local_pool(2)
     print(f"pool start-up and warm-up: 1 worker {start1:.2f} s, 2 workers {start2:.2f} s")
-    samples: dict[str, list[tuple[float, float]]] = {"pool1": [], "pool2": [], "pool2_dask_n": [], "dask": []}
+    samples: dict[str, list] = {k: [] for k in ("spin1", "spin2", "pool1", "pool2", "pool2_dask_n", "dask")}
     with pool1, pool2:
         for _ in range(args.repeats):  # interleaved, so that a burst of load hits every variant alike
+            samples["spin1"].append(timed_spin(pool1, 8))
+            samples["spin2"].append(timed_spin(pool2, 8))
             samples["pool1"].append(timed_batch(runs[: args.scaling_flights], pool1, 2))
             samples["pool2"].append(timed_batch(runs[: args.scaling_flights], pool2, 3))
+        print("machine ceiling (a pure-Python loop, no uavctl):")
+        spin1 = _report("1 process  ", 8, samples["spin1"], "tasks")
+        spin2 = _report("2 processes", 8, samples["spin2"], "tasks")
+        print(f"  speed-up 2 vs 1: {spin1 / spin2:.2f}x")
         print("scaling (local process pool):")
         best1 = _report("1 worker ", args.scaling_flights, samples["pool1"])
         best2 = _report("2 workers", args.scaling_flights, samples["pool2"])

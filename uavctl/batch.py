@@ -340,9 +340,40 @@ def execute_run(run: RunSpec, out_root: str, run_fn: RunFn, timeout_s: float | N
 
 
 def _worker_init(parent_pid: int) -> None:
-    """Process-pool worker set-up: leave Ctrl-C to the driver, and exit if the driver is killed."""
+    """Process-pool worker set-up: leave Ctrl-C to the driver, exit if the driver is killed, one BLAS thread."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
+    single_threaded_blas()
+
+
+# setters of the global thread count: standard OpenBLAS, numpy's and scipy's bundled (renamed) builds
+_BLAS_SETTERS = ("openblas_set_num_threads", "scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads")
+
+
+def single_threaded_blas() -> int:
+    """Tell every OpenBLAS loaded in this process to use one thread; returns how many were told.
+
+    A flight's matrices are 6x6, so BLAS threads never help it, and OpenBLAS's idle threads spin: two
+    pool workers with a BLAS thread pool each oversubscribe two cores (measured here: 2 workers gave
+    1.3x the flights/min of 1 worker; with one BLAS thread 1.8x). OPENBLAS_NUM_THREADS is read only when
+    numpy loads, and a forked worker inherits numpy loaded, so the libraries are told directly, as
+    threadpoolctl does; Linux lists them in /proc/self/maps (elsewhere only the variable is set, which
+    helps workers that start fresh). Dask's nanny already sets the variable for its workers.
+    """
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        maps = Path("/proc/self/maps").read_text(encoding="utf-8")
+    except OSError:
+        return 0
+    paths = {line.split()[-1] for line in maps.splitlines() if "openblas" in line.lower()}
+    told = 0
+    for path in sorted(p for p in paths if p.startswith("/")):
+        lib = ctypes.CDLL(path)
+        setter = next((getattr(lib, n) for n in _BLAS_SETTERS if hasattr(lib, n)), None)
+        if setter is not None:
+            setter(1)
+            told += 1
+    return told
 
 
 def _exit_when_orphaned(parent_pid: int) -> None:

@@ -59,8 +59,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         estimator,
         seed,
         recording=not args.no_recording,
-        live=args.live,
+        live=args.live or args.live_url is not None,
         scenario_file=str(args.scenario),
+        live_url=args.live_url,
     )
     print(format_run(result))
     print(f"wrote {out}/result.json, flight.npz" + ("" if args.no_recording else ", flight.rrd"))
@@ -167,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int)
     r.add_argument("--out", help="run directory (default runs/<scenario>-<controller>-<estimator>-s<seed>)")
     r.add_argument("--no-recording", action="store_true", help="skip the Rerun recording")
-    r.add_argument("--live", action="store_true", help="stream the flight to a Rerun viewer as it runs")
+    r.add_argument("--live", action="store_true", help="stream the flight to a new Rerun viewer as it runs")
+    r.add_argument("--live-url", help="stream to a running viewer instead, e.g. rerun+http://127.0.0.1:9876/proxy")
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="fly a scenario with several controllers/estimators over seeds")
@@ -220,7 +222,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (ScenarioError, ModelError, UsageError) as exc:
+    except (ScenarioError, ModelError, UsageError, ConnectionError, FileNotFoundError) as exc:
         print(f"uavctl: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

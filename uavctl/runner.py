@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import platform
 from importlib import metadata
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -54,23 +55,33 @@ def run_to_dir(
     recording: bool = True,
     live: bool = False,
     scenario_file: str | None = None,
+    live_url: str | None = None,
 ) -> dict[str, Any]:
-    """Fly once and write the run directory; returns the result dict (also in result.json, written last)."""
+    """Fly once and write the run directory; returns the result dict (also in result.json, written last).
+
+    With `live`, the flight streams to a Rerun viewer as it runs: the one at `live_url` if given, else a
+    newly spawned one. A viewer that cannot be reached raises ConnectionError before the flight starts.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     flight = Flight(scn, controller, estimator, seed)
-    stream = None
     if live:
         from uavctl.recording import LiveStream
 
-        def sink_factory(log: FlightLog):
-            nonlocal stream
-            stream = LiveStream(log)
-            return stream.send
+        streams: list[LiveStream] = []
 
-        log = flight.run(sink_factory)
-        if stream is not None:
-            stream.close()
+        def sink_factory(log: FlightLog) -> Callable[[int, int], None]:
+            try:
+                streams.append(LiveStream(log, spawn=live_url is None, url=live_url))
+            except RuntimeError as exc:
+                raise ConnectionError(str(exc)) from None
+            return streams[0].send
+
+        try:
+            log = flight.run(sink_factory)
+        finally:
+            for s in streams:
+                s.close()
     else:
         log = flight.run()
     log.save_npz(out_dir / "flight.npz")

@@ -228,15 +228,16 @@ class _AxisBase:
         """Replace the last command by what was actually commanded (e.g. after the mixer's saturation)."""
         self.u = u
 
-    def _observe(self, y: float) -> tuple[float, float, float]:
-        """Start on the first call, unwrap y on a wrapped axis, and update the ESO; returns z."""
-        eso, td = self.eso, self.td
+    def _eso_input(self, y: float) -> tuple[float, float]:
+        """Start on the first call, unwrap y on a wrapped axis and step the actuator lag; returns the
+        measurement and the input for this step's ESO update."""
+        eso = self.eso
         if not self.started:
             self.started = True
             self.sp = y
             eso.reset(y)
-            if td is not None:
-                td.reset(y)
+            if self.td is not None:
+                self.td.reset(y)
         if self.wrap:
             y = eso.z1 + wrap_pi(y - eso.z1)
             if eso.z1 > math.pi or eso.z1 <= -math.pi:
@@ -244,11 +245,11 @@ class _AxisBase:
                 eso.z1 -= shift
                 self.sp -= shift
                 y -= shift
-                if td is not None:
-                    td.v1 -= shift
+                if self.td is not None:
+                    self.td.v1 -= shift
         u, du = self.u, self.u_act - self.u
         self.u_act = u + du * self.lag_keep
-        return eso.update(y, u + du * self.lag_mean)
+        return y, u + du * self.lag_mean
 
     def _limit_setpoint(self, sp: float) -> float:
         d = sp - self.sp
@@ -257,12 +258,6 @@ class _AxisBase:
         m = self.step_max
         self.sp += m if d > m else (-m if d < -m else d)
         return self.sp
-
-    def _clamp(self, u: float) -> float:
-        m = self.u_max
-        u = m if u > m else (-m if u < -m else u)
-        self.u = u
-        return u
 
 
 class AdrcAxis(_AxisBase):
@@ -296,13 +291,60 @@ class AdrcAxis(_AxisBase):
         self.k1, self.k2 = gains.k1, gains.k2
         self.alpha1, self.alpha2, self.delta = gains.alpha1, gains.alpha2, gains.delta
 
+        # Constants of the inlined fal: its linear-zone divisors δ^(1 − α), the reference's very expressions.
+        self._eso_div05 = self.eso.delta ** (1.0 - 0.5)
+        self._eso_div025 = self.eso.delta ** (1.0 - 0.25)
+        self._div1 = self.delta ** (1.0 - self.alpha1)
+        self._div2 = self.delta ** (1.0 - self.alpha2)
+
     def update(self, setpoint: float, y: float) -> float:
-        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
-        z1, z2, z3 = self._observe(y)
-        v1, v2 = self.td.update(self._limit_setpoint(setpoint))
-        d = self.delta
-        u0 = self.k1 * fal(v1 - z1, self.alpha1, d) + self.k2 * fal(v2 - z2, self.alpha2, d)
-        return self._clamp((u0 - z3) / self.b0)
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited.
+
+        NonlinearEso.update, TrackingDifferentiator.update, fhan and fal are written out here: at three axes
+        and 500 Hz the calls cost more than the arithmetic. Each line is the reference's expression in
+        the same order, so the result is bit-identical (tests/test_adrc.py checks it).
+        """
+        y, u_eso = self._eso_input(y)
+        eso = self.eso
+        h = eso.h
+        # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
+        acc = eso.z3 + eso.b0 * u_eso
+        z1 = eso.z1 + h * (eso.z2 + 0.5 * h * acc)
+        z2 = eso.z2 + h * acc
+        e = z1 - y
+        ae = abs(e)
+        if ae > eso.delta:  # fal(e, 0.5, δ) and fal(e, 0.25, δ), eq. 15: |e|^α·sign(e) outside δ
+            fal05, fal025 = math.copysign(ae**0.5, e), math.copysign(ae**0.25, e)
+        else:  # and e / δ^(1−α) inside
+            fal05, fal025 = e / self._eso_div05, e / self._eso_div025
+        eso.z1 = z1 = z1 - h * eso.beta01 * e
+        eso.z2 = z2 = z2 - h * eso.beta02 * fal05
+        eso.z3 = z3 = eso.z3 - h * eso.beta03 * fal025
+        # TD (eq. 13): v1 += h·v2, v2 += h·fhan(v1 − sp, v2, r0, h0), both from the old values,
+        # with fhan (eq. 14) in the closed form of fhan() above.
+        sp = self._limit_setpoint(setpoint)
+        td = self.td
+        v1, v2 = td.v1, td.v2
+        r, h0 = td.r0, td.h0
+        dr = r * h0 * h0
+        a0 = h0 * v2
+        yr = v1 - sp + a0
+        ay = abs(yr)
+        if ay < dr:
+            a = a0 + yr
+        else:
+            a2 = a0 + math.copysign((math.sqrt(dr * (dr + 8.0 * ay)) - dr) * 0.5, yr)
+            a = a2 if ay > dr else 0.5 * (a0 + yr + a2)
+        fh = -r * a / dr if abs(a) <= dr else -math.copysign(r, a)
+        td.v1, td.v2 = v1, v2 = v1 + td.h * v2, v2 + td.h * fh
+        # NLSEF (eq. 13): u0 = k1·fal(e1, α1, δ) + k2·fal(e2, α2, δ), u = (u0 − z3)/b0.
+        e1, e2, d = v1 - z1, v2 - z2, self.delta
+        fal1 = math.copysign(abs(e1) ** self.alpha1, e1) if abs(e1) > d else e1 / self._div1
+        fal2 = math.copysign(abs(e2) ** self.alpha2, e2) if abs(e2) > d else e2 / self._div2
+        u = (self.k1 * fal1 + self.k2 * fal2 - z3) / self.b0
+        m = self.u_max
+        self.u = u = m if u > m else (-m if u < -m else u)
+        return u
 
 
 class LinearAdrcAxis(_AxisBase):
@@ -328,10 +370,26 @@ class LinearAdrcAxis(_AxisBase):
         self.kd = 2.0 * gains.omega_c
 
     def update(self, setpoint: float, y: float) -> float:
-        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
-        z1, z2, z3 = self._observe(y)
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited.
+
+        LinearEso.update is written out here (bit-identical, as in AdrcAxis.update).
+        """
+        y, u_eso = self._eso_input(y)
+        eso = self.eso
+        h = eso.h
+        # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
+        acc = eso.z3 + eso.b0 * u_eso
+        z1 = eso.z1 + h * (eso.z2 + 0.5 * h * acc)
+        z2 = eso.z2 + h * acc
+        e = z1 - y
+        eso.z1 = z1 = z1 - h * eso.beta1 * e
+        eso.z2 = z2 = z2 - h * eso.beta2 * e
+        eso.z3 = z3 = eso.z3 - h * eso.beta3 * e
         r = self._limit_setpoint(setpoint)
-        return self._clamp((self.kp * (r - z1) - self.kd * z2 - z3) / self.b0)
+        u = (self.kp * (r - z1) - self.kd * z2 - z3) / self.b0
+        m = self.u_max
+        self.u = u = m if u > m else (-m if u < -m else u)
+        return u
 
 
 class _AttitudeBase:
@@ -364,10 +422,13 @@ class _AttitudeBase:
         a0, a1, a2 = self.axes
         return np.array((a0.update(s0, y0), a1.update(s1, y1), a2.update(s2, y2)))
 
-    def applied(self, torque_b: np.ndarray) -> None:
+    def applied(self, torque_b: np.ndarray | tuple[float, float, float]) -> None:
         """Tell the observers the torque the mixer actually commanded, if it had to saturate further."""
-        for axis, u in zip(self.axes, torque_b.tolist(), strict=True):
-            axis.applied(u)
+        u0, u1, u2 = torque_b.tolist() if isinstance(torque_b, np.ndarray) else torque_b
+        a0, a1, a2 = self.axes
+        a0.applied(u0)
+        a1.applied(u1)
+        a2.applied(u2)
 
     def reset(self) -> None:
         """Forget all state; the next update starts from its measurement."""

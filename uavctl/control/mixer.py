@@ -52,24 +52,34 @@ class Mixer:
         return self.B @ thrusts_n
 
     def mix(self, collective_n: float, torque_b: np.ndarray) -> np.ndarray:
-        """Rotor thrusts (N) for the wanted collective and torques, saturated in priority order."""
+        """Rotor thrusts (N) for the wanted collective and torques, saturated in priority order.
+
+        Written out for the four rotors (B is 4x4) on plain floats: at the attitude rate loops and
+        list building cost more than the arithmetic.
+        """
         t_max = self.max_thrust_n
-        tx, ty, tz = float(torque_b[0]), float(torque_b[1]), float(torque_b[2])
-        t_rp = [r * tx + p * ty for r, p in zip(self._roll, self._pitch, strict=True)]
-        lo_rp, hi_rp = min(t_rp), max(t_rp)
+        tx, ty, tz = torque_b.tolist() if isinstance(torque_b, np.ndarray) else map(float, torque_b)
+        r0, r1, r2, r3 = self._roll
+        p0, p1, p2, p3 = self._pitch
+        # Roll/pitch part of each rotor's thrust, scaled down only if its spread exceeds the range.
+        t0, t1, t2, t3 = r0 * tx + p0 * ty, r1 * tx + p1 * ty, r2 * tx + p2 * ty, r3 * tx + p3 * ty
+        lo_rp, hi_rp = min(t0, t1, t2, t3), max(t0, t1, t2, t3)
         spread = hi_rp - lo_rp
         if spread > t_max:
             k = t_max / spread
-            t_rp = [v * k for v in t_rp]
+            t0, t1, t2, t3 = t0 * k, t1 * k, t2 * k, t3 * k
             lo_rp, hi_rp = lo_rp * k, hi_rp * k
+        # The collective share, shifted so no rotor leaves [0, t_max].
         per_rotor = min(max(collective_n / self._n, -lo_rp), t_max - hi_rp)
-        t = [v + per_rotor for v in t_rp]
-        t_yaw = [y * tz for y in self._yaw]
+        t0, t1, t2, t3 = t0 + per_rotor, t1 + per_rotor, t2 + per_rotor, t3 + per_rotor
+        # Yaw gets the largest fraction `scale` of its thrusts that keeps every rotor in range.
+        y0, y1, y2, y3 = self._yaw
+        y0, y1, y2, y3 = y0 * tz, y1 * tz, y2 * tz, y3 * tz
         scale = 1.0
-        for ti, yi in zip(t, t_yaw, strict=True):
+        for ti, yi in ((t0, y0), (t1, y1), (t2, y2), (t3, y3)):
             if yi > 0.0 and ti + yi > t_max:
                 scale = min(scale, (t_max - ti) / yi)
             elif yi < 0.0 and ti + yi < 0.0:
                 scale = min(scale, -ti / yi)
         scale = max(scale, 0.0)
-        return np.array([ti + scale * yi for ti, yi in zip(t, t_yaw, strict=True)])
+        return np.array((t0 + scale * y0, t1 + scale * y1, t2 + scale * y2, t3 + scale * y3))
