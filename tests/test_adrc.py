@@ -261,5 +261,5 @@ def test_inlined_axis_update_is_bit_identical_to_its_building_blocks(kind, wrap)
         y += ydot * h
         states = [(a.eso.z1, a.eso.z2, a.eso.z3, a.sp, a.u_act) for a in (fast, ref)]
         if kind == "adrc":
-            states = [s + (a.td.v1, a.td.v2) for s, a in zip(states, (fast, ref), strict=True)]
+            states = [(*s, a.td.v1, a.td.v2) for s, a in zip(states, (fast, ref), strict=True)]
         assert states[0] == states[1]

@@ -86,3 +86,14 @@ def test_crashed_flight_is_a_completed_run(tmp_path):
     assert main(["run", str(path), "--no-recording", "--out", str(tmp_path / "c")]) == 0
     result = json.loads((tmp_path / "c" / "result.json").read_text())
     assert result["outcome"] == "crashed" and result["outcome_time_s"] > 1.2 and "tilt" in result["outcome_cause"]
+
+
+def test_live_without_a_reachable_viewer_is_a_clear_error(tmp_path, capsys):
+    import socket
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    url = f"rerun+http://127.0.0.1:{port}/proxy"
+    assert main(["run", str(_scenario(tmp_path)), "--live-url", url, "--out", str(tmp_path / "l")]) == 2
+    assert "no Rerun viewer at" in capsys.readouterr().err

@@ -171,7 +171,11 @@ class Flight:
             t = k * dt
             # 1. sensors (+ interference) and physical disturbances
             meas = self.sensors.poll(k)
-            self.disturbances.apply(plant, k)
+            flying = k >= hold_ticks  # before that the vehicle is held while the estimators align
+            if flying:
+                # Not while held: the pinned vehicle's accelerometer must read rest (the holding hand
+                # would cancel the wind), or the at-rest alignment learns the wind as a sensor bias.
+                self.disturbances.apply(plant, k)
             # 2. estimators
             source = self.ahrs if self.ahrs is not None else self.truth_attitude
             new_attitude = False
@@ -231,7 +235,6 @@ class Flight:
                 while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
                     sp_euler = np.array(self.att_schedule[att_i][1])
                     att_i += 1
-            flying = k >= hold_ticks  # before that the vehicle is held while the estimators align
             if flying and k % p_hgt == 0:
                 e = att_est.euler_rad
                 collective = self.height_ctrl.update(z_sp, alt_est, e[0], e[1])
