@@ -61,8 +61,15 @@ class Mixer:
         tx, ty, tz = torque_b.tolist() if isinstance(torque_b, np.ndarray) else map(float, torque_b)
         r0, r1, r2, r3 = self._roll
         p0, p1, p2, p3 = self._pitch
+        y0, y1, y2, y3 = self._yaw
+        y0, y1, y2, y3 = y0 * tz, y1 * tz, y2 * tz, y3 * tz
         # Roll/pitch part of each rotor's thrust, scaled down only if its spread exceeds the range.
         t0, t1, t2, t3 = r0 * tx + p0 * ty, r1 * tx + p1 * ty, r2 * tx + p2 * ty, r3 * tx + p3 * ty
+        c = collective_n / self._n
+        # The exact allocation B^-1·w when it fits: no priority is needed.
+        f0, f1, f2, f3 = t0 + c + y0, t1 + c + y1, t2 + c + y2, t3 + c + y3
+        if min(f0, f1, f2, f3) >= 0.0 and max(f0, f1, f2, f3) <= t_max:
+            return np.array((f0, f1, f2, f3))
         lo_rp, hi_rp = min(t0, t1, t2, t3), max(t0, t1, t2, t3)
         spread = hi_rp - lo_rp
         if spread > t_max:
@@ -70,11 +77,9 @@ class Mixer:
             t0, t1, t2, t3 = t0 * k, t1 * k, t2 * k, t3 * k
             lo_rp, hi_rp = lo_rp * k, hi_rp * k
         # The collective share, shifted so no rotor leaves [0, t_max].
-        per_rotor = min(max(collective_n / self._n, -lo_rp), t_max - hi_rp)
+        per_rotor = min(max(c, -lo_rp), t_max - hi_rp)
         t0, t1, t2, t3 = t0 + per_rotor, t1 + per_rotor, t2 + per_rotor, t3 + per_rotor
         # Yaw gets the largest fraction `scale` of its thrusts that keeps every rotor in range.
-        y0, y1, y2, y3 = self._yaw
-        y0, y1, y2, y3 = y0 * tz, y1 * tz, y2 * tz, y3 * tz
         scale = 1.0
         for ti, yi in ((t0, y0), (t1, y1), (t2, y2), (t3, y3)):
             if yi > 0.0 and ti + yi > t_max:
