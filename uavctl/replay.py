@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavctl.estimation import Ahrs, AltitudeEkf, ComplementaryConfig, ComplementaryFilter, EkfConfig
+from uavctl.estimation import Ahrs, AhrsConfig, AltitudeEkf, ComplementaryConfig, ComplementaryFilter, EkfConfig
 from uavctl.estimation.heights import BARO_SIGMA_M
 from uavctl.messages import HeightSample, ImuSample
 
@@ -156,7 +156,7 @@ def _accel_up_from_ahrs(d: _LogData) -> np.ndarray:
     """(R·f)_z − g with our AHRS on the log's gyro and accelerometer, FRD turned into FLU (y, z negated)."""
     assert d.gyro_frd is not None
     flip = np.array([1.0, -1.0, -1.0])
-    ahrs = Ahrs(magnetic_field_w=(1.0, 0.0, 0.0))  # no magnetometer fused: yaw is irrelevant here
+    ahrs = Ahrs(magnetic_field_w=(1.0, 0.0, 0.0), config=AhrsConfig(align_samples=125))  # no magnetometer fused: yaw is irrelevant here
     out = np.empty(len(d.imu_t))
     for k, (t, f, g) in enumerate(zip(d.imu_t, d.acc_frd * flip, d.gyro_frd * flip, strict=True)):
         out[k] = ahrs.update(ImuSample(float(t), f, g)).accel_up_mps2
