@@ -156,7 +156,10 @@ def _accel_up_from_ahrs(d: _LogData) -> np.ndarray:
     """(R·f)_z − g with our AHRS on the log's gyro and accelerometer, FRD turned into FLU (y, z negated)."""
     assert d.gyro_frd is not None
     flip = np.array([1.0, -1.0, -1.0])
-    ahrs = Ahrs(magnetic_field_w=(1.0, 0.0, 0.0), config=AhrsConfig(align_samples=125))  # no magnetometer fused: yaw is irrelevant here
+    # No magnetometer is fused (yaw does not matter here). The AHRS aligns on the first 0.1 s, so that
+    # the EKF's 1 s at-rest alignment sees an aligned tilt for most of its window.
+    rate_hz = (len(d.imu_t) - 1) / (d.imu_t[-1] - d.imu_t[0])
+    ahrs = Ahrs(magnetic_field_w=(1.0, 0.0, 0.0), config=AhrsConfig(align_samples=max(1, round(0.1 * rate_hz))))
     out = np.empty(len(d.imu_t))
     for k, (t, f, g) in enumerate(zip(d.imu_t, d.acc_frd * flip, d.gyro_frd * flip, strict=True)):
         out[k] = ahrs.update(ImuSample(float(t), f, g)).accel_up_mps2
