@@ -449,3 +449,58 @@ def test_reference_priority_timeout_and_ultrasonic_ceiling() -> None:
     sel.note(HeightSample(0.3, "ultrasonic", 3.6, 0.05))  # above the 3.5 m ceiling
     assert sel.active(0.3) == "rtk"
     assert sel.active(0.55) == "none"  # every source older than the 0.5 s timeout
+
+
+# --- bad vertical accelerometer (PX4's bad_acc_vertical) -------------------------------------------
+
+
+def _hover(seed: int, baro: bool) -> Flight:
+    return make_flight(seed, duration_s=16.0, profile=lambda t: (np.full_like(t, 2.0), 0 * t, 0 * t), baro=baro)
+
+
+def test_accel_bias_step_flags_accel_and_keeps_rtk() -> None:
+    # GIVEN hover on RTK (10 Hz, 2 cm) and the accelerometer only; its bias steps by 0.4 m/s^2 at 6 s
+    for seed in range(3):
+        f = _hover(seed, baro=False)
+        t0 = 6.0
+        f.acc[f.t >= t0] += 0.4
+        ekf = AltitudeEkf()
+        ekf.reset(2.0)
+        out, b3 = [], []
+        for k in range(len(f.t)):
+            out.append(ekf.step(float(f.t[k]), float(f.acc[k]), heights_at(f, k)))
+            b3.append(ekf.state[5])
+        z, std = arrays(out)
+        err = np.abs(z - f.z)
+        accel_ok = np.array([o.health["accel"] for o in out])
+        after = f.t >= t0 + 2.5
+        # THEN the accelerometer is flagged bad within 2 s, the RTK is never declared faulty
+        assert accel_ok[f.t < t0].all()
+        assert not accel_ok[(f.t >= t0) & (f.t < t0 + 2.0)].all()
+        assert all(o.health["rtk"] for o in out)
+        # AND the height error stays bounded (without the check it grows past 10 m: the RTK is
+        # declared faulty and the biased accelerometer is integrated) and is back inside its band
+        assert err.max() < 0.5
+        assert err[after].max() < 0.1
+        assert np.all(err[after] <= 4 * std[after])
+        # AND b3 has taken the step (the truth's bias is acc − az; here az = 0)
+        b3_true = np.mean(f.acc[(f.t >= t0) & (f.t < t0 + 1.0)])
+        assert abs(np.mean(np.array(b3)[f.t >= t0 + 5.0]) - b3_true) < 0.05
+        assert accel_ok[-1]
+
+
+@pytest.mark.parametrize("fault", ["jump", "ramp"])
+def test_faulty_rtk_is_not_blamed_on_a_good_accelerometer(fault: str) -> None:
+    # GIVEN hover with RTK, barometer and a fault-free accelerometer; the RTK jumps 0.5 m or walks
+    # away at 0.3 m/s from 6 s
+    f = _hover(4, baro=True)
+    bad = ~np.isnan(f.rtk) & (f.t >= 6.0)
+    f.rtk[bad] += 0.5 if fault == "jump" else 0.3 * (f.t[bad] - 6.0)
+    out = fly(AltitudeEkf(), f)
+    z, std = arrays(out)
+    # THEN the accelerometer is never flagged, the RTK is declared faulty, the estimate stays true
+    assert all(o.health["accel"] for o in out)
+    assert not out[-1].health["rtk"]
+    m = f.t >= 2.0
+    assert np.abs(z - f.z)[m].max() < 0.3
+    assert_in_band((z - f.z)[m], std[m])

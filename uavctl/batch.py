@@ -320,19 +320,19 @@ def _deadline(timeout_s: float | None) -> Iterator[None]:
         timer.cancel()
 
 
-def execute_run(run: RunSpec, out_root: str, run_fn: RunFn, timeout_s: float | None) -> dict[str, Any]:
+def execute_run(run: RunSpec, out_root: str, run_fn: RunFn) -> dict[str, Any]:
     """Fly `run` into `<out_root>/<run id>` and return its status; never raises for a failed run."""
     start = time.perf_counter()
     status, error, tb, result = "done", "", "", None
     try:
         try:
-            with _deadline(timeout_s):
+            with _deadline(run.timeout_s):
                 result = run_fn(
                     run.scenario, Path(out_root) / run.run_id, run.controller, run.estimator, run.seed,
                     recording=run.recording, scenario_file=run.scenario_file,
                 )
         except RunTimeout:
-            status, error = "timeout", f"RunTimeout: exceeded the run timeout of {timeout_s:g} s"
+            status, error = "timeout", f"RunTimeout: exceeded the run timeout of {run.timeout_s:g} s"
     except Exception as exc:  # a failing run is a row, not a dead batch
         status, error, tb = "error", f"{type(exc).__name__}: {exc}", traceback.format_exc()
     return {"status": status, "error": error, "traceback": tb, "result": result,
@@ -650,7 +650,7 @@ def run_batch(
                         finish(fut, in_flight.pop(fut))
                 _prepare(out / run.run_id)
                 try:
-                    fut = executor.submit(execute_run, run, str(out), run_fn, run.timeout_s)
+                    fut = executor.submit(execute_run, run, str(out), run_fn)
                 except Exception as exc:  # a broken pool refuses work: the run fails, the others get a try
                     record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
                     continue

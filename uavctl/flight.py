@@ -37,7 +37,7 @@ from uavctl.sensors import SensorSuite
 
 RUNAWAY_DISTANCE_M = 1000.0  # farther than this from the start: diverged
 RUNAWAY_SPEED_MPS = 100.0
-MOTION_ACC_ALPHA = 1.0  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
+MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
 _FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
 

@@ -25,13 +25,26 @@ fail the gate for `fault_after_s` is declared faulty and dropped, and healthy ag
 for `recover_after_s`; if a failing sensor is the only height source left for `reset_after_s`, the
 height is reset to it. With every height source lost the filter dead-reckons on the accelerometer
 and its covariance grows accordingly.
+
+Bad vertical accelerometer, after PX4 EKF2's `bad_acc_vertical`: a step in the accelerometer's bias
+is taken by the slow b3 random walk as real acceleration, so z drifts from every unbiased reference
+and the gate would declare the best sensor faulty. The signature that tells this from a faulty
+reference: the residual of a reference against the IMU-only (dead-reckoned) height grows
+quadratically, r(τ) = c0 + c1·τ + (a/2)·τ² with a = the unmodelled acceleration, by the same a in
+every unbiased reference, whereas a jump in one reference is a step (a = 0) and a walk-off is a ramp
+(a = 0) in that source only. `_AccelCheck` fits that quadratic to each source's residuals since its
+innovations last changed sign; a significant, well-fitting, common a flags "accel" bad for
+`bad_accel_hold_s`. Meanwhile b3's random walk is inflated (it re-converges in about a second), its
+variance and that of z and vz are inflated once by the detected error, and the unbiased references
+are fused with their innovation clipped to the gate instead of rejected (PX4 does the same), so
+they are not declared faulty for the IMU's fault.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Annotated
 
 import numpy as np
@@ -97,6 +110,21 @@ class EkfConfig(Strict):
     """s, after `reset` the vehicle is at rest this long (flights start at rest); 0 disables; [0, 60]."""
     zupt_sigma_mps: Annotated[float, Field(gt=0.0, le=1.0)] = 0.01
     """m/s, 1-sigma of the at-rest pseudo-measurements vz = 0 (and az = 0 in m/s^2); (0, 1]."""
+    accel_check_sigma: Annotated[float, Field(gt=0.0, le=100.0)] = 4.0
+    """Significance (in standard errors) of the fitted common acceleration needed to flag the
+    accelerometer bad; (0, 100]."""
+    accel_check_min_mps2: Annotated[float, Field(gt=0.0, le=10.0)] = 0.1
+    """m/s^2, smallest fitted accelerometer error that flags it bad; (0, 10]."""
+    accel_check_min_s: Annotated[float, Field(gt=0.0, le=10.0)] = 0.5
+    """s, shortest run of same-sign innovations of one source that is fitted; (0, 10]."""
+    accel_check_window_s: Annotated[float, Field(gt=0.0, le=30.0)] = 2.0
+    """s, longest stretch of a source's residuals that is fitted; (0, 30]."""
+    bad_accel_hold_s: Annotated[float, Field(gt=0.0, le=60.0)] = 3.0
+    """s, the accelerometer stays flagged bad this long after the last detection (PX4 holds
+    `bad_acc_vertical` for BADACC_PROBATION); (0, 60]."""
+    bad_accel_bias_rw: Annotated[float, Field(gt=0.0, le=10.0)] = 0.5
+    """m/s^3/sqrt(Hz), b3 random walk while the accelerometer is flagged bad: a 0.4 m/s^2 step is
+    within one sigma after about a second; (0, 10]."""
     reference: ReferenceConfig = ReferenceConfig()
     """Which sources count as available for the height reference."""
 
@@ -195,11 +223,164 @@ class _Health:
     pass_since: float | None = None  # s, start of the current run of gate passes
 
 
+_MIN_RUN_SAMPLES = 6  # fewer points leave the fitted curvature too uncertain to mean anything
+_CHECK_NU = 2.0  # a source's latest normalized innovation must be this far out to be fitted
+
+
+def _chi2_quantile_999(dof: int) -> float:
+    """The 99.9 % chi-square quantile, Wilson-Hilferty: k·(1 − 2/(9k) + z·sqrt(2/(9k)))³, z = 3.09."""
+    c = 2.0 / (9.0 * dof)
+    return dof * (1.0 - c + 3.09 * math.sqrt(c)) ** 3
+
+
+@dataclass(slots=True)
+class _Run:
+    """One unbiased source's residuals (reference − IMU-only height) since its innovations last
+    changed sign, with the weights 1/σ² and the latest innovation."""
+
+    sign: float = 0.0
+    t: list[float] = field(default_factory=list)
+    r: list[float] = field(default_factory=list)
+    w: list[float] = field(default_factory=list)
+    y: float = 0.0  # m, latest innovation
+    s: float = 1.0  # m^2, its variance
+
+    def restart(self, sign: float) -> None:
+        self.sign = sign
+        self.t.clear()
+        self.r.clear()
+        self.w.clear()
+
+
+@dataclass(frozen=True, slots=True)
+class _Fit:
+    """Weighted least squares r(τ) = c0 + c1·τ + c2·τ² with τ = t − now: c0 and c1 are the
+    reference's height and speed relative to the IMU-only ones now, a = 2·c2 the unmodelled
+    acceleration."""
+
+    c0: float
+    c1: float
+    a: float
+    a_var: float
+    chi2: float
+    n: int
+
+
+def _fit_run(run: _Run, t_now: float) -> _Fit:
+    tau = np.asarray(run.t) - t_now
+    w = np.asarray(run.w)
+    r = np.asarray(run.r)
+    x = np.stack((np.ones_like(tau), tau, tau * tau), axis=1)
+    cov = np.linalg.inv(x.T @ (x * w[:, None]))
+    c = cov @ (x.T @ (w * r))
+    res = r - x @ c
+    return _Fit(c.item(0), c.item(1), 2.0 * c.item(2), 4.0 * cov[2, 2], float(w @ (res * res)), len(r))
+
+
+class _AccelCheck:
+    """Detects a vertical accelerometer error from the unbiased references (module docstring)."""
+
+    def __init__(self, cfg: EkfConfig) -> None:
+        self._cfg = cfg
+        self._runs = {s: _Run() for s in UNBIASED_SOURCES}
+        self._last_t: dict[str, float] = {}
+        self._ready: set[str] = set()  # sources whose run is long and far out enough to be fitted
+        self.zs = self.vs = self._a = 0.0
+
+    def reset(self, z0: float) -> None:
+        for run in self._runs.values():
+            run.restart(0.0)
+        self._last_t.clear()
+        self._ready.clear()
+        self.zs, self.vs, self._a = z0, 0.0, 0.0
+
+    def propagate(self, dt: float) -> None:
+        """Dead-reckon the IMU-only height over dt on the last bias-corrected reading."""
+        self.zs += self.vs * dt + 0.5 * self._a * dt * dt
+        self.vs += self._a * dt
+
+    def set_accel(self, accel_up: float, b3: float, z: float, vz: float, t_s: float) -> None:
+        """Hold accel_up − b3 for the next step; re-anchor the IMU-only height near the filter's.
+
+        Re-anchoring adds δz + δv·(t − t_s) to the IMU-only height at every t (both follow the same
+        acceleration), a straight line, so the stored residuals are shifted by it and the fitted
+        curvature does not change.
+        """
+        self._a = accel_up - b3
+        dz, dv = z - self.zs, vz - self.vs
+        if not (-1.0 < dz < 1.0 and -1.0 < dv < 1.0):
+            for run in self._runs.values():
+                run.r[:] = [r - dz - dv * (t - t_s) for t, r in zip(run.t, run.r, strict=True)]
+            self.zs, self.vs = z, vz
+
+    def note(self, sample: HeightSample, y: float, s: float, t_s: float) -> None:
+        """Record an unbiased sample with its innovation y (variance s) against the filter."""
+        run = self._runs[sample.source]
+        sign = 1.0 if y >= 0.0 else -1.0
+        if sign != run.sign:
+            run.restart(sign)
+        run.t.append(t_s)
+        run.r.append(sample.z_m - self.zs)
+        run.w.append(1.0 / sample.sigma_m**2)
+        while run.t[0] < t_s - self._cfg.accel_check_window_s:
+            del run.t[0], run.r[0], run.w[0]
+        run.y, run.s = y, s
+        self._last_t[sample.source] = t_s
+        if (
+            len(run.t) >= _MIN_RUN_SAMPLES
+            and t_s - run.t[0] >= self._cfg.accel_check_min_s
+            and y * y >= _CHECK_NU**2 * s
+        ):
+            self._ready.add(sample.source)
+        else:
+            self._ready.discard(sample.source)
+
+    def detect(self, t_s: float) -> tuple[list[str], _Fit] | None:
+        """The sources whose residuals share one significant curvature, and the best fit; or None.
+
+        Every candidate's run must be well fitted by the quadratic (chi-square test) and bend the way
+        its innovations point; the candidates' accelerations must agree (chi-square test about their
+        weighted mean); and any other fresh unbiased source must show the same drift, else the IMU is
+        not the common factor.
+        """
+        if not self._ready:
+            return None
+        cfg = self._cfg
+        fresh = [s for s, t in self._last_t.items() if t_s - t <= cfg.reference.source_timeout_s]
+        cands = [s for s in fresh if s in self._ready]
+        if not cands:
+            return None
+        fits = {}
+        for src in cands:
+            fit = _fit_run(self._runs[src], t_s)
+            if fit.chi2 > _chi2_quantile_999(fit.n - 3) or fit.a * self._runs[src].sign <= 0.0:
+                return None
+            fits[src] = fit
+        wsum = sum(1.0 / f.a_var for f in fits.values())
+        a = sum(f.a / f.a_var for f in fits.values()) / wsum
+        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > _chi2_quantile_999(
+            len(fits) - 1
+        ):
+            return None
+        if abs(a) < cfg.accel_check_min_mps2 or a * a < cfg.accel_check_sigma**2 / wsum:
+            return None
+        best = min(cands, key=lambda src: fits[src].a_var)
+        drift, drift_s = self._runs[best].y, self._runs[best].s
+        for src in fresh:
+            other = self._runs[src]
+            if src not in fits and (other.y - drift) ** 2 > 9.0 * (other.s + drift_s):
+                return None
+        for run in self._runs.values():
+            run.restart(0.0)
+        self._ready.clear()
+        return cands, fits[best]
+
+
 class AltitudeEkf:
     """Altitude estimator protocol: `step(t_s, accel_up_mps2, heights)` at the estimator rate, `reset(z0)`."""
 
     kind = "ekf"
-    sensor_names: tuple[str, ...] = SOURCE_PRIORITY
+    sensor_names: tuple[str, ...] = (*SOURCE_PRIORITY, "accel")
 
     def __init__(self, config: EkfConfig | None = None) -> None:
         self.config = cfg = config or EkfConfig()
@@ -209,7 +390,8 @@ class AltitudeEkf:
         self._r_zupt = cfg.zupt_sigma_mps**2
         self._gate2 = cfg.gate_sigma**2
         self._q_dt = -1.0
-        self._q_frozen = self._q_learning = np.zeros((6, 6))
+        self._q: dict[tuple[bool, bool], np.ndarray] = {}
+        self._check = _AccelCheck(cfg)
         self.reset(0.0)
 
     def reset(self, z0: float) -> None:
@@ -231,6 +413,9 @@ class AltitudeEkf:
         self._align_until: float | None = None
         self._health = {s: _Health() for s in SOURCE_PRIORITY}
         self._last_fused: dict[str, float] = {}
+        self._bad_accel_until = -math.inf
+        self._bad_accel = False
+        self._check.reset(z0)
         self._ref.clear()
         self._est = self._report(0.0, "none")
 
@@ -248,10 +433,11 @@ class AltitudeEkf:
         """The 6x6 state covariance (a copy)."""
         return self._kf.P.copy()
 
-    def _process_noise(self, dt: float, b1_observable: bool) -> np.ndarray:
-        """Eq. 21's Q for one step: white jerk into [z, vz, az], random walks of b1 (if observable) and b3.
+    def _process_noise(self, dt: float, b1_observable: bool, bad_accel: bool) -> np.ndarray:
+        """Eq. 21's Q for one step: white jerk into [z, vz, az], random walks of b1 (if observable) and b3
+        (inflated while the accelerometer is flagged bad).
 
-        Both variants are cached for the last dt (the estimator runs at a fixed rate).
+        The four variants are cached for the last dt (the estimator runs at a fixed rate).
         """
         if abs(dt - self._q_dt) > 1e-9:
             cfg = self.config
@@ -264,12 +450,15 @@ class AltitudeEkf:
                     [dt**3 / 6.0, dt**2 / 2.0, dt],
                 ]
             )
-            q[B3, B3] = cfg.accel_bias_rw**2 * dt  # b2: no random walk (unobservable)
-            self._q_frozen = q
-            self._q_learning = q.copy()
-            self._q_learning[B1, B1] = cfg.baro_bias_rw**2 * dt
+            # b2: no random walk (unobservable)
+            for learn in (False, True):
+                for bad in (False, True):
+                    qv = q.copy()
+                    qv[B1, B1] = cfg.baro_bias_rw**2 * dt if learn else 0.0
+                    qv[B3, B3] = (cfg.bad_accel_bias_rw if bad else cfg.accel_bias_rw) ** 2 * dt
+                    self._q[learn, bad] = qv
             self._q_dt = dt
-        return self._q_learning if b1_observable else self._q_frozen
+        return self._q[b1_observable, bad_accel]
 
     def step(
         self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
@@ -277,14 +466,17 @@ class AltitudeEkf:
         """Predict to t_s, fuse the mean accelerometer reading and each height sample, report."""
         kf = self._kf
         cfg = self.config
+        check = self._check
+        self._bad_accel = t_s < self._bad_accel_until
         if self._t is None:
             self._align_until = t_s + cfg.align_s if cfg.align_s > 0.0 else None
         elif t_s > self._t:
             dt = t_s - self._t
             last_unbiased = max(self._last_fused.get(s, -math.inf) for s in UNBIASED_SOURCES)
             b1_observable = t_s - last_unbiased <= cfg.reference.source_timeout_s
-            kf.set_dt(dt, self._process_noise(dt, b1_observable))
+            kf.set_dt(dt, self._process_noise(dt, b1_observable, self._bad_accel))
             kf.predict()
+            check.propagate(dt)
         self._t = t_s
 
         if self._align_until is not None:
@@ -296,16 +488,46 @@ class AltitudeEkf:
             else:
                 self._align_until = None
         if accel_up_mps2 is not None:
+            check.set_accel(accel_up_mps2, kf.x.item(B3), kf.x.item(Z), kf.x.item(VZ), t_s)
             # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
             kf.update_scalar(accel_up_mps2, _H_ACCEL, self._r_accel)
         for sample in heights:
             self._fuse(sample, t_s)
+        if heights:
+            self._check_accel(t_s)
 
         self._est = self._report(t_s, self._ref.active(t_s, self._healthy()))
         return self._est
 
     def _healthy(self) -> dict[str, bool]:
-        return {s: h.healthy for s, h in self._health.items()}
+        out = {s: h.healthy for s, h in self._health.items()}
+        out["accel"] = not self._bad_accel
+        return out
+
+    def _check_accel(self, t_s: float) -> None:
+        """Flag the accelerometer bad on a common quadratic divergence of the unbiased references.
+
+        On a new detection the filter's z, vz and b3 are known to be off by about the fitted amounts,
+        so their variances are inflated once by those squares (their errors are then inside the
+        covariance again); the references behind the detection are not held faulty for it.
+        """
+        found = self._check.detect(t_s)
+        if found is None:
+            return
+        sources, fit = found
+        if not self._bad_accel:
+            kf = self._kf
+            p = kf.P.copy()
+            # The reference's height and speed now are the IMU-only ones plus c0 and c1.
+            p[Z, Z] += (self._check.zs + fit.c0 - kf.x.item(Z)) ** 2
+            p[VZ, VZ] += (self._check.vs + fit.c1 - kf.x.item(VZ)) ** 2
+            p[B3, B3] += fit.a**2
+            kf.P = p
+            for src in sources:
+                st = self._health[src]
+                st.healthy, st.fail_since = True, None
+        self._bad_accel_until = t_s + self.config.bad_accel_hold_s
+        self._bad_accel = True
 
     def _report(self, t_s: float, source: HeightSource) -> AltitudeEstimate:
         x, p = self._kf.x, self._kf.P
@@ -331,6 +553,14 @@ class AltitudeEkf:
         passed = y * y <= self._gate2 * s
         st = self._health[src]
         self._ref.note(sample)
+        z_fused = sample.z_m
+        if src in UNBIASED_SOURCES:
+            self._check.note(sample, y, s, t_s)
+            if self._bad_accel and not passed:
+                # PX4: with bad vertical accel data a reference is not rejected; its innovation is
+                # clipped to the gate so that one sample cannot pull the state too far.
+                z_fused = sample.z_m - y + math.copysign(math.sqrt(self._gate2 * s), y)
+                passed = True
         if passed:
             st.fail_since = None
             if st.pass_since is None:
@@ -338,7 +568,7 @@ class AltitudeEkf:
             if not st.healthy and t_s - st.pass_since >= cfg.recover_after_s:
                 st.healthy = True
             if st.healthy:
-                kf.update_scalar(sample.z_m, h, r)
+                kf.update_scalar(z_fused, h, r)
                 self._last_fused[src] = t_s
             return
         st.pass_since = None
