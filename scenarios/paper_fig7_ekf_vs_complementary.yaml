@@ -8,6 +8,7 @@ seed: 7
 vehicle:
   start_pos_m: [0.0, 0.0, 1.0]
 setpoints:
+  hold_position: false  # no RTK, so no horizontal reference: fly level (altitude mode), as the paper's vehicle
   altitude_interp: linear
   altitude:
     - {t_s: 0.0, z_m: 1.0}

@@ -97,6 +97,9 @@ class Flight:
             else None
         )
         self.position_ctrl = PositionController(c.position, 1.0 / rates.position, plant.gravity)
+        # Position control flies the waypoints, or holds the start position when the scenario gives
+        # neither waypoints nor attitude steps (a hover "holds"; attitude steps are flown as given).
+        self.position_mode = bool(sp.waypoints) or (not sp.attitude and sp.hold_position)
         self.mixer = Mixer.from_plant(plant)
         self.att_schedule = attitude_schedule(sp, math.radians(v.start_yaw_deg))
 
@@ -223,18 +226,21 @@ class Flight:
                 pending = []
                 acc_up_sum, acc_x_sum, acc_y_sum, acc_n = 0.0, 0.0, 0.0, 0
             # 3. setpoints and the height loop
-            if self.plan is not None and k % p_pos == 0:
-                x, y = hor_est.pos_xy_m
-                wx, wy, z_sp = self.plan.update(t, x, y, alt_est.z_m)
-                sp_xy = np.array([wx, wy])
-                yaw_sp = yaw_toward(x, y, wx, wy, sp_euler[2]) if scn.setpoints.yaw == "path" else yaw_hold
-                roll_sp, pitch_sp = self.position_ctrl.update(sp_xy, hor_est, att_est.euler_rad[2])
-                sp_euler = np.array([roll_sp, pitch_sp, yaw_sp])
-            elif self.plan is None:
+            if self.plan is None:
                 z_sp = altitude_at(scn.setpoints, t)
                 while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
                     sp_euler = np.array(self.att_schedule[att_i][1])
                     att_i += 1
+            if flying and self.position_mode and k % p_pos == 0:
+                x, y = hor_est.pos_xy_m
+                yaw_sp = yaw_hold
+                if self.plan is not None:
+                    wx, wy, z_sp = self.plan.update(t, x, y, alt_est.z_m)
+                    sp_xy = np.array([wx, wy])
+                    if scn.setpoints.yaw == "path":
+                        yaw_sp = yaw_toward(x, y, wx, wy, sp_euler[2])
+                roll_sp, pitch_sp = self.position_ctrl.update(sp_xy, hor_est, att_est.euler_rad[2])
+                sp_euler = np.array([roll_sp, pitch_sp, yaw_sp])
             if flying and k % p_hgt == 0:
                 e = att_est.euler_rad
                 collective = self.height_ctrl.update(z_sp, alt_est, e[0], e[1])

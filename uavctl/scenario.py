@@ -100,8 +100,10 @@ class SetpointsConfig(Strict):
 
     altitude: altitude setpoints in time order; `altitude_interp` "step" holds each value, "linear"
       ramps between points (a reference profile as the paper's Fig. 7).
-    attitude: attitude steps (the paper's Fig. 8 pitch step). Without waypoints the horizontal position
-      is not held: the attitude setpoints are flown as given.
+    attitude: attitude steps (the paper's Fig. 8 pitch step), flown as given: the horizontal position is
+      then not held.
+    hold_position: with neither waypoints nor attitude steps, the position controller holds the start
+      (x, y); false flies level attitude setpoints instead (the vehicle drifts with the wind).
     waypoints: a cruise route; the position controller then sets roll and pitch, and the altitude follows
       the waypoints' z. `acceptance_radius_m` (> 0) says when a waypoint is reached, `hold_s` (s, >= 0)
       how long the vehicle stays within it before going on; `yaw` "hold" keeps the start heading,
@@ -112,6 +114,7 @@ class SetpointsConfig(Strict):
     altitude_interp: Literal["step", "linear"] = "step"
     attitude: list[AttitudeStep] = Field(default_factory=list)
     waypoints: list[Waypoint] = Field(default_factory=list)
+    hold_position: bool = True
     acceptance_radius_m: Annotated[float, Field(gt=0.0)] = 0.5
     hold_s: NonNeg = 0.0
     yaw: Literal["hold", "path"] = "hold"
