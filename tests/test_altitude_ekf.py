@@ -504,3 +504,31 @@ def test_faulty_rtk_is_not_blamed_on_a_good_accelerometer(fault: str) -> None:
     m = f.t >= 2.0
     assert np.abs(z - f.z)[m].max() < 0.3
     assert_in_band((z - f.z)[m], std[m])
+
+
+def test_late_rtk_samples_are_compared_with_the_height_when_they_were_taken() -> None:
+    """RTK arrives 0.11 s late: on a 2 m/s climb a sample taken as current would read 0.22 m low."""
+    rng = np.random.default_rng(3)
+    ekf = AltitudeEkf()
+    ekf.reset(1.0)
+    dt, latency = 0.01, 0.11
+    errors, healthy = [], []
+    for k in range(1000):
+        t = k * dt
+        acc = 2.0 if 2.0 <= t < 3.0 else (-2.0 if 6.0 <= t < 7.0 else 0.0)  # up to 2 m/s and back
+
+        def z_at(time: float) -> float:
+            up = min(max(time - 2.0, 0.0), 1.0)
+            down = min(max(time - 6.0, 0.0), 1.0)
+            cruise = min(max(time - 3.0, 0.0), 3.0)
+            return 1.0 + up * up + 2.0 * cruise + (2.0 * down - down * down if time > 6.0 else 0.0)
+
+        heights = []
+        if k % 10 == 0 and t >= latency:
+            taken = t - latency
+            heights.append(HeightSample(taken, "rtk", z_at(taken) + rng.normal(0.0, 0.02), 0.02))
+        est = ekf.step(t, acc + rng.normal(0.0, 0.04), heights)
+        errors.append(abs(est.z_m - z_at(t)))
+        healthy.append(est.health["rtk"])
+    assert all(healthy)
+    assert max(errors[100:]) < 0.1

@@ -10,9 +10,13 @@ Entities:
   world/setpoint (Points3D), plots/height/{true,setpoint,estimate,ekf,complementary,raw} and
   plots/height/raw/{baro,range,gnss} (the measurements, as points), plots/vertical_speed/{true,estimate},
   plots/attitude/{roll,pitch,yaw}/{setpoint,true,estimate} (deg), plots/rotors/{1..4} (N),
-  plots/torque/{x,y,z} (N·m), interference/<kind>_<target> (1 inside the event's windows, 0 outside;
-  the static TextDocument at `interference` lists them), events/{setpoints,interference,outcome}
-  (TextLog), summary (static TextDocument: run, outcome).
+  plots/torque/{x,y,z} (N·m), interference/<kind>_<target> (0 outside the event's windows and
+  1 + FLAG_OFFSET·i inside, i the flag's rank, so that flags with the same window stay apart; the static
+  TextDocument at `interference` lists them), events/{setpoints,interference,outcome} (TextLog),
+  summary (static TextDocument: run, outcome).
+
+The blueprint is fitted to the flight: the height axis spans the true height and the setpoint (not the
+barometer's outliers) and the 3D camera starts next to the vehicle and follows it.
 """
 
 from __future__ import annotations
@@ -42,13 +46,19 @@ PATH_SEGMENT_S = 0.1  # the path is sent as strips of this length, so the viewer
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
 CONNECT_TIMEOUT_S = 2.0
 
-TRUE, SETPOINT, ESTIMATE = (235, 235, 235), (230, 60, 60), (255, 160, 30)
-EKF, COMPLEMENTARY, RAW = (60, 200, 90), (170, 110, 255), (150, 150, 150)
-MEAS = {
-    "baro": ("meas_baro_z", (70, 140, 255)),
-    "range": ("meas_range_z", (0, 210, 210)),
-    "gnss": ("meas_gnss_z", (240, 220, 40)),
+HEIGHT_MARGIN_M = 0.5  # the height axis spans the true height and the setpoint plus this on each side
+EYE_OFFSET_M = (1.5, -1.5, 1.0)  # the 3D camera starts here relative to the vehicle's first position
+FLAG_OFFSET = 0.1  # interference flag i is drawn at 1 + FLAG_OFFSET * i while active
+
+# mid-luminance colours, readable on the viewer's dark and light themes alike
+TRUE, SETPOINT, ESTIMATE = (135, 135, 135), (225, 50, 50), (245, 145, 20)
+EKF, COMPLEMENTARY, RAW = (40, 170, 80), (150, 90, 235), (165, 115, 70, 170)  # raw: faint brown
+MEAS = {  # hidden by default (the blueprint); the raw-source line shows what they add up to
+    "baro": ("meas_baro_z", (60, 120, 240)),
+    "range": ("meas_range_z", (0, 170, 180)),
+    "gnss": ("meas_gnss_z", (200, 160, 0)),
 }
+FLAG_COLORS = ((225, 70, 50), (50, 120, 230), (200, 150, 0), (150, 90, 235), (30, 160, 100), (215, 80, 165))
 ROTOR_COLORS = ((80, 160, 255), (255, 120, 80), (80, 160, 255), (255, 120, 80))  # CCW 1, 3 / CW 2, 4
 AXIS_COLORS = ((230, 80, 80), (80, 200, 80), (80, 130, 255))
 
@@ -61,7 +71,7 @@ class _Series:
     column: str
     index: int | None
     label: str
-    color: tuple[int, int, int]
+    color: tuple[int, ...]  # RGB or RGBA
     scale: float = 1.0
     points: bool = False  # sparse measurements: markers rather than a line
 
@@ -71,10 +81,10 @@ def _series() -> list[_Series]:
     s = [
         _Series("plots/height/true", "true_pos_w", 2, "true z", TRUE),
         _Series("plots/height/setpoint", "sp_pos_w", 2, "setpoint", SETPOINT),
-        _Series("plots/height/estimate", "est_z", None, "estimate (closes the loop)", ESTIMATE),
+        _Series("plots/height/estimate", "est_z", None, "estimate", ESTIMATE),
         _Series("plots/height/ekf", "height_ekf", None, "EKF", EKF),
         _Series("plots/height/complementary", "height_complementary", None, "complementary", COMPLEMENTARY),
-        _Series("plots/height/raw", "height_raw", None, "raw source", RAW),
+        _Series("plots/height/raw", "height_raw", None, "raw", RAW),
         *(_Series(f"plots/height/raw/{k}", col, None, k, c, points=True) for k, (col, c) in MEAS.items()),
         _Series("plots/vertical_speed/true", "true_vel_w", 2, "true vz", TRUE),
         _Series("plots/vertical_speed/estimate", "est_vz", None, "estimate vz", ESTIMATE),
@@ -98,6 +108,38 @@ def _series() -> list[_Series]:
 def interference_path(w: Window) -> str:
     """Entity of an interference event's 0/1 flag."""
     return f"interference/{w.kind}_{w.target}"
+
+
+def _flag_keys(log: FlightLog) -> list[str]:
+    """The interference flag entities, in the order that sets their offsets and colours."""
+    return sorted({interference_path(w) for w in log.windows})
+
+
+def start_position(log: FlightLog) -> tuple[float, float, float] | None:
+    """The first finite true position, or None before any row is written."""
+    pos = log.series["true_pos_w"][: log.n]
+    ok = np.flatnonzero(np.isfinite(pos).all(axis=1))
+    return tuple(float(x) for x in pos[ok[0]]) if ok.size else None
+
+
+def height_range(log: FlightLog) -> tuple[float, float] | None:
+    """The height axis: the true height, the setpoint and the altitude steps so far, +- HEIGHT_MARGIN_M.
+
+    The measurements are left out on purpose: a jammed barometer's outliers would stretch the axis
+    until the estimators' lines merge into one band.
+    """
+    s = log.series
+    z = np.concatenate(
+        [
+            s["true_pos_w"][: log.n, 2],
+            s["sp_pos_w"][: log.n, 2],
+            [v for st in log.steps if st.channel == "altitude" for v in (st.before, st.after)],
+        ]
+    )
+    z = z[np.isfinite(z)]
+    if not z.size:
+        return None
+    return float(z.min()) - HEIGHT_MARGIN_M, float(z.max()) + HEIGHT_MARGIN_M
 
 
 def outcome_text(log: FlightLog) -> str:
@@ -133,17 +175,38 @@ def _summary_doc(log: FlightLog, finished: bool) -> str:
     )
 
 
-def blueprint() -> rrb.Blueprint:
-    """The 3D view beside a column of plots (height, attitude, rotors and torque, interference)."""
+def blueprint(log: FlightLog | None = None) -> rrb.Blueprint:
+    """The 3D view beside a column of plots (height, interference, vertical speed, attitude, rotors, torque).
+
+    With a `log` holding at least its first row, the height axis is fixed to `height_range(log)`, the
+    interference axis to the flags' levels, and the 3D camera starts EYE_OFFSET_M from the vehicle's
+    first position and follows the vehicle; without one the viewer fits the axes and camera itself.
+    """
     since_start = [
         rrb.VisibleTimeRange(
             tl, start=rrb.TimeRangeBoundary.infinite(), end=rrb.TimeRangeBoundary.cursor_relative()
         )
         for tl in ("sim_time", "step")
     ]
+    start = start_position(log) if log is not None else None
+    z_range = height_range(log) if log is not None else None
+    n_flags = len(_flag_keys(log)) if log is not None else 0
+    eye = None
+    if start is not None:
+        eye = rrb.EyeControls3D(
+            kind=rrb.Eye3DKind.Orbital,
+            position=[p + d for p, d in zip(start, EYE_OFFSET_M, strict=True)],
+            look_target=list(start),
+            tracking_entity="/world/vehicle",
+        )
+    corner = rrb.PlotLegend(corner=rrb.Corner2D.RightTop)
+    hidden = rrb.PlotLegend(visible=False)  # small plots: the colours are those of the height plot
     left = rrb.Vertical(
         rrb.Spatial3DView(
-            origin="/world", name="vehicle", overrides={"/world/path": rrb.VisibleTimeRanges(since_start)}
+            origin="/world",
+            name="vehicle",
+            overrides={"/world/path": rrb.VisibleTimeRanges(since_start)},
+            eye_controls=eye,
         ),
         rrb.Tabs(
             rrb.TextDocumentView(origin="/summary", name="summary"),
@@ -152,20 +215,31 @@ def blueprint() -> rrb.Blueprint:
         row_shares=[3, 1],
     )
     right = rrb.Vertical(
-        rrb.TimeSeriesView(origin="/plots/height", name="height (m)"),
-        rrb.TimeSeriesView(origin="/plots/vertical_speed", name="vertical speed (m/s)"),
+        rrb.TimeSeriesView(
+            origin="/plots/height",
+            name="height (m)",
+            axis_y=rrb.ScalarAxis(range=z_range) if z_range else None,
+            plot_legend=corner,
+            overrides={f"/plots/height/raw/{k}": rrb.EntityBehavior(visible=False) for k in MEAS},
+        ),
+        rrb.TimeSeriesView(
+            origin="/interference",
+            name=f"interference (active: 1 + {FLAG_OFFSET:g}·i)",
+            axis_y=rrb.ScalarAxis(range=(-0.15, 1.15 + FLAG_OFFSET * (n_flags - 1))) if n_flags else None,
+            plot_legend=corner,
+        ),
+        rrb.TimeSeriesView(origin="/plots/vertical_speed", name="vertical speed (m/s)", plot_legend=hidden),
         rrb.Horizontal(
             *(
-                rrb.TimeSeriesView(origin=f"/plots/attitude/{a}", name=f"{a} (deg)")
+                rrb.TimeSeriesView(origin=f"/plots/attitude/{a}", name=f"{a} (deg)", plot_legend=hidden)
                 for a in ("roll", "pitch", "yaw")
             )
         ),
         rrb.Horizontal(
-            rrb.TimeSeriesView(origin="/plots/rotors", name="rotor thrust (N)"),
-            rrb.TimeSeriesView(origin="/plots/torque", name="torque command (N·m)"),
+            rrb.TimeSeriesView(origin="/plots/rotors", name="rotor thrust (N)", plot_legend=hidden),
+            rrb.TimeSeriesView(origin="/plots/torque", name="torque command (N·m)", plot_legend=corner),
         ),
-        rrb.TimeSeriesView(origin="/interference", name="interference (1 = active)"),
-        row_shares=[3, 1, 2, 2, 1],
+        row_shares=[3, 2, 1, 2, 2],
     )
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[2, 3]),
@@ -188,7 +262,7 @@ class _Recorder:
         self.log = log
         self.finished = finished  # the flight is over (a recording written afterwards)
         self.series = _series()
-        self._flags: set[str] = set()
+        self._flag_keys = _flag_keys(log)
         self._events_sent: set[tuple[str, float, str]] = set()
         self._last_path_row: int | None = None  # last finite path row already sent (to join the strips)
         self._log_static()
@@ -231,11 +305,19 @@ class _Recorder:
         rec.log("world/setpoint", rr.Points3D.from_fields(colors=[SETPOINT], radii=[0.04]), static=True)
         for s in self.series:
             style = (
-                rr.SeriesPoints(colors=[s.color], names=s.label, markers="circle", marker_sizes=2)
+                rr.SeriesPoints(colors=[s.color], names=s.label, markers="circle", marker_sizes=1.5)
                 if s.points
                 else rr.SeriesLines(colors=[s.color], names=s.label, widths=1.5)
             )
             rec.log(s.path, style, static=True)
+        for i, key in enumerate(self._flag_keys):
+            style = rr.SeriesLines(
+                names=key.split("/", 1)[1],
+                colors=[FLAG_COLORS[i % len(FLAG_COLORS)]],
+                widths=1.5,
+                interpolation_mode="StepAfter",
+            )
+            rec.log(key, style, static=True)
         self._log_docs()
 
     def _log_docs(self) -> None:
@@ -281,21 +363,11 @@ class _Recorder:
                 indexes=self._index(t[ok], rows[ok]),
                 columns=rr.Points3D.columns(positions=sp[ok]),
             )
-        for key, windows in itertools.groupby(
-            sorted(self.log.windows, key=interference_path), interference_path
-        ):
+        windows = {key: [w for w in self.log.windows if interference_path(w) == key] for key in self._flag_keys}
+        for i, (key, ws) in enumerate(windows.items()):
             flag = np.zeros(t.size)
-            for w in windows:
-                flag[(t >= w.start_s) & (t < w.end_s)] = 1.0
-            if key not in self._flags:
-                self._flags.add(key)
-                self.rec.log(
-                    key,
-                    rr.SeriesLines(
-                        names=key.split("/", 1)[1], colors=[(240, 90, 60)], interpolation_mode="StepAfter"
-                    ),
-                    static=True,
-                )
+            for w in ws:
+                flag[(t >= w.start_s) & (t < w.end_s)] = 1.0 + FLAG_OFFSET * i
             self._send_scalars(key, t, rows, flag, full)
         self._send_events(float(t[-1]))
 
@@ -377,7 +449,7 @@ def write_recording(log: FlightLog, path: Path, recording_id: str | None = None)
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")  # same directory: rename is atomic
     try:
         rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-        rec.save(tmp, default_blueprint=blueprint())
+        rec.save(tmp, default_blueprint=blueprint(log))
         recorder = _Recorder(rec, log, finished=True)
         recorder.send(0, log.n)
         recorder.finish()
@@ -424,6 +496,10 @@ class LiveStream:
     (which needs a display), else it connects to the default local viewer. `save_path` streams to a
     .rrd file instead of a viewer (for tests and headless runs). Fails at once with ConnectionError or
     RuntimeError when there is no viewer to talk to, instead of buffering silently.
+
+    The blueprint needs the vehicle's first position (camera) and height (axis): if the log has no row
+    yet, it is sent with the first batch that has one. Its height axis then spans the start, the first
+    setpoint and the scheduled altitude steps (`height_range` of the log so far).
     """
 
     def __init__(
@@ -437,7 +513,9 @@ class LiveStream:
         port: int = 9876,
     ) -> None:
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-        bp = blueprint()
+        self._log = log
+        self._blueprint_sent = start_position(log) is not None
+        bp = blueprint(log) if self._blueprint_sent else None
         if save_path is not None:
             self.rec.save(save_path, default_blueprint=bp)
         elif url is not None or not spawn:
@@ -462,8 +540,11 @@ class LiveStream:
         self._closed = False
 
     def send(self, start_row: int, end_row: int) -> None:
-        """Send rows [start_row, end_row) of every series."""
+        """Send rows [start_row, end_row) of every series (and the blueprint, once row 0 is there)."""
         self._recorder.send(start_row, end_row)
+        if not self._blueprint_sent and start_position(self._log) is not None:
+            self._blueprint_sent = True
+            self.rec.send_blueprint(blueprint(self._log), make_active=True, make_default=True)
 
     def close(self) -> None:
         """Send the outcome and disconnect (idempotent)."""

@@ -548,6 +548,13 @@ class AltitudeEkf:
         kf = self._kf
         src = sample.source
         h = _H_BARO if src == "baro" else _H_HEIGHT
+        delay = t_s - sample.t_s
+        if delay > 1e-9:
+            # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the
+            # height then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of
+            # now. Like PX4's delayed fusion horizon, without storing past states; at a 2 m/s climb the
+            # RTK would otherwise read 0.2 m low and fail its gate.
+            h = h + np.array([[0.0, -delay, 0.5 * delay * delay, 0.0, 0.0, 0.0]])
         r = sample.sigma_m**2
         y, s = kf.innovation(sample.z_m, h, r)
         passed = y * y <= self._gate2 * s
