@@ -85,20 +85,22 @@ class HorizontalEstimator:
         s[4] = pvv + q * dt
 
     @staticmethod
-    def _innovation(s: list[float], z: float, r: float) -> tuple[float, float]:
-        return z - s[0], s[2] + r
+    def _innovation(s: list[float], z: float, r: float, d: float) -> tuple[float, float]:
+        """Innovation and its variance for a position taken d seconds ago: H = [1, −d]
+        (p(t − d) = p − v·d), so a late GNSS fix is compared with where the vehicle was then."""
+        return z - (s[0] - d * s[1]), s[2] - 2.0 * d * s[3] + d * d * s[4] + r
 
     @staticmethod
-    def _update(s: list[float], y: float, sv: float, r: float) -> None:
-        """Scalar update with H = [1, 0], Joseph form (equal to (I − KH)P for this optimal K)."""
+    def _update(s: list[float], y: float, sv: float, d: float) -> None:
+        """Scalar update with H = [1, −d]: K = P·Hᵀ/S, x += K·y, P −= K·S·Kᵀ (the optimal-gain form)."""
         ppp, ppv, pvv = s[2], s[3], s[4]
-        k0, k1 = ppp / sv, ppv / sv
+        m0, m1 = ppp - d * ppv, ppv - d * pvv  # P·Hᵀ
+        k0, k1 = m0 / sv, m1 / sv
         s[0] += k0 * y
         s[1] += k1 * y
-        a = 1.0 - k0
-        s[2] = a * a * ppp + k0 * k0 * r
-        s[3] = a * (ppv - k1 * ppp) + k0 * k1 * r
-        s[4] = pvv - 2.0 * k1 * ppv + k1 * k1 * ppp + k1 * k1 * r
+        s[2] = ppp - k0 * m0
+        s[3] = ppv - k0 * m1
+        s[4] = pvv - k1 * m1
 
     def step(self, t_s: float, accel_xy_w: np.ndarray | None, gnss: GnssSample | None) -> HorizontalEstimate:
         """Predict to t_s with the acceleration (zero if None), then fuse the GNSS position if given."""
@@ -111,13 +113,14 @@ class HorizontalEstimator:
         self._t = t_s
         if gnss is not None and gnss.fix != "none":
             r = gnss.sigma_h_m**2
+            d = max(t_s - gnss.t_s, 0.0)  # the fix's age (the receiver's latency)
             gx, gy = gnss.pos_w.tolist()[:2]
-            yx, svx = self._innovation(sx, gx, r)
-            yy, svy = self._innovation(sy, gy, r)
+            yx, svx = self._innovation(sx, gx, r, d)
+            yy, svy = self._innovation(sy, gy, r, d)
             if yx * yx <= self._gate2 * svx and yy * yy <= self._gate2 * svy:
                 self._fail_since = None
-                self._update(sx, yx, svx, r)
-                self._update(sy, yy, svy, r)
+                self._update(sx, yx, svx, d)
+                self._update(sy, yy, svy, d)
             else:
                 if self._fail_since is None:
                     self._fail_since = t_s
