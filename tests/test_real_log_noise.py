@@ -22,7 +22,7 @@ import pytest
 from uavctl.sensors import SensorsConfig
 
 ROOT = Path(__file__).resolve().parent.parent
-LOG = Path("/work/shared/data/px4_bench_fmuv4pro.ulg")
+LOG = Path(__file__).resolve().parents[2] / "shared" / "data" / "px4_bench_fmuv4pro.ulg"  # ../shared beside the repo
 FACTOR = 1.5  # same std within this factor, either way
 
 

@@ -186,6 +186,57 @@ def test_crashed_short_log(tmp_path: Path) -> None:
     assert t_out.tolist() == [2_500_000_000]
 
 
+def blueprint_values(path: Path, component: str) -> list:
+    """Every value of a blueprint component (e.g. "ScalarAxis:range") in a recording's blueprint."""
+    reader = RrdReader(path)
+    (bp,) = reader.blueprints()
+    out = []
+    for ch in reader.stream(store=bp):
+        rb = ch.to_record_batch()
+        if component in rb.schema.names:
+            out += [v for v in rb.column(component).to_pylist() if v is not None]
+    return out
+
+
+def test_blueprint_fits_the_flight(tmp_path: Path) -> None:
+    # GIVEN a flight whose barometer has a 6 m outlier, and two events with the same window
+    log = make_log()
+    log.series["meas_baro_z"][100] = 7.0
+    log.windows.append(Window("noise", "baro", 3.0, 5.5))
+    write_recording(log, tmp_path / "f.rrd")
+    # THEN the height axis spans the true height and the setpoint (0.9..1.1 m) +- 0.5 m, not the outlier
+    zmin, zmax = recording.height_range(log)
+    assert zmax < 2.0
+    true_z = log.true_pos_w[:, 2]
+    assert zmin == pytest.approx(true_z.min() - recording.HEIGHT_MARGIN_M)
+    assert zmax == pytest.approx(true_z.max() + recording.HEIGHT_MARGIN_M)
+    ranges = blueprint_values(tmp_path / "f.rrd", "ScalarAxis:range")
+    assert [zmin, zmax] in [list(np.ravel(r)) for r in ranges]
+    # the camera starts next to the first position, looks at it, and follows the vehicle
+    start = log.true_pos_w[0]
+    (target,) = blueprint_values(tmp_path / "f.rrd", "EyeControls3D:look_target")
+    (eye,) = blueprint_values(tmp_path / "f.rrd", "EyeControls3D:position")
+    np.testing.assert_allclose(np.ravel(target), start)
+    np.testing.assert_allclose(np.ravel(eye), start + recording.EYE_OFFSET_M)
+    assert blueprint_values(tmp_path / "f.rrd", "EyeControls3D:tracking_entity") == [["/world/vehicle"]]
+    # the two flags of the same window are drawn at different levels, in different colours
+    temporal, static = read(tmp_path / "f.rrd")
+    levels = {k: scalars(temporal[f"/interference/{k}"])[1].max() for k in ("dropout_baro", "noise_baro")}
+    assert levels == {"dropout_baro": 1.0, "noise_baro": pytest.approx(1.0 + recording.FLAG_OFFSET)}
+    colors = {static[f"/interference/{k}"].column("SeriesLines:colors")[0].as_py()[0] for k in levels}
+    assert len(colors) == 2
+
+
+def test_height_range_includes_altitude_steps_and_is_none_without_rows() -> None:
+    log = make_log()
+    log.steps.append(Step("altitude", 5.0, 1.0, 3.0))
+    assert recording.height_range(log)[1] == pytest.approx(3.0 + recording.HEIGHT_MARGIN_M)
+    log.n = 0
+    assert recording.height_range(log) == (0.5, 3.5)  # the steps alone
+    log.steps.clear()
+    assert recording.height_range(log) is None and recording.start_position(log) is None
+
+
 def test_failed_write_leaves_no_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     def boom(*_: object) -> None:
         raise OSError("disk full")
@@ -221,6 +272,9 @@ def test_live_stream_sends_each_row_once(tmp_path: Path) -> None:
     _, _, events = column(temporal["/events/interference"], "TextLog:text")
     assert [e[0] for e in events] == ["dropout on baro starts", "dropout on baro ends"]
     assert "crashed" in doc(static, "/summary")
+    # the blueprint waited for row 0, so its camera looks at the first position
+    (target,) = blueprint_values(path, "EyeControls3D:look_target")
+    np.testing.assert_allclose(np.ravel(target), full.true_pos_w[0])
 
 
 def free_port() -> int:

@@ -139,7 +139,7 @@ def main() -> None:
     ap.add_argument("--scaling-flights", type=int, default=40)
     ap.add_argument("--dask-flights", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3, help="interleaved repeats; the best one is compared")
-    ap.add_argument("--skip-dask", action="store_true")
+    ap.add_argument("--only", choices=("scaling", "dask"), help="run one of the two measurements")
     args = ap.parse_args()
 
     print(f"scenario {args.scenario.name}, {args.duration:g} s flights, no recordings, {args.repeats} repeats")
@@ -149,22 +149,28 @@ def main() -> None:
     print(f"pool start-up and warm-up: 1 worker {start1:.2f} s, 2 workers {start2:.2f} s")
     samples: dict[str, list] = {k: [] for k in ("spin1", "spin2", "pool1", "pool2", "pool2_dask_n", "dask")}
     with pool1, pool2:
-        for _ in range(args.repeats):  # interleaved, so that a burst of load hits every variant alike
+        for _ in range(args.repeats if args.only != "dask" else 0):  # interleaved: load bursts hit all alike
             samples["spin1"].append(timed_spin(pool1, 8))
             samples["spin2"].append(timed_spin(pool2, 8))
             samples["pool1"].append(timed_batch(runs[: args.scaling_flights], pool1, 2))
             samples["pool2"].append(timed_batch(runs[: args.scaling_flights], pool2, 3))
-        print("machine ceiling (a pure-Python loop, no uavctl):")
-        spin1 = _report("1 process  ", 8, samples["spin1"], "tasks")
-        spin2 = _report("2 processes", 8, samples["spin2"], "tasks")
-        print(f"  speed-up 2 vs 1: {spin1 / spin2:.2f}x")
-        print("scaling (local process pool):")
-        best1 = _report("1 worker ", args.scaling_flights, samples["pool1"])
-        best2 = _report("2 workers", args.scaling_flights, samples["pool2"])
-        print(f"  speed-up 2 vs 1 workers: {best1 / best2:.2f}x (target >= 1.8x)")
-        if args.skip_dask:
+        if args.only != "dask":
+            print("machine ceiling (a pure-Python loop, no uavctl):")
+            spin1 = _report("1 process  ", 8, samples["spin1"], "tasks")
+            spin2 = _report("2 processes", 8, samples["spin2"], "tasks")
+            print(f"  speed-up 2 vs 1: {spin1 / spin2:.2f}x")
+            print("scaling (local process pool):")
+            best1 = _report("1 worker ", args.scaling_flights, samples["pool1"])
+            best2 = _report("2 workers", args.scaling_flights, samples["pool2"])
+            print(f"  speed-up 2 vs 1 workers: {best1 / best2:.2f}x (target >= 1.8x)")
+        if args.only == "scaling":
             return
+        import dask
         import distributed
+
+        profiler = dask.config.get("distributed.worker.profile.enabled")
+        print(f"Dask worker statistical profiler: {'on' if profiler else 'off'} "
+              "(distributed.worker.profile.enabled)")
 
         n = args.dask_flights
         t0 = time.perf_counter()

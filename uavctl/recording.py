@@ -52,7 +52,7 @@ FLAG_OFFSET = 0.1  # interference flag i is drawn at 1 + FLAG_OFFSET * i while a
 
 # mid-luminance colours, readable on the viewer's dark and light themes alike
 TRUE, SETPOINT, ESTIMATE = (135, 135, 135), (225, 50, 50), (245, 145, 20)
-EKF, COMPLEMENTARY, RAW = (40, 170, 80), (150, 90, 235), (165, 115, 70, 170)  # raw: faint brown
+EKF, COMPLEMENTARY, RAW = (40, 170, 80), (150, 90, 235), (165, 115, 70, 140)  # raw: faint brown
 MEAS = {  # hidden by default (the blueprint); the raw-source line shows what they add up to
     "baro": ("meas_baro_z", (60, 120, 240)),
     "range": ("meas_range_z", (0, 170, 180)),
@@ -74,6 +74,7 @@ class _Series:
     color: tuple[int, ...]  # RGB or RGBA
     scale: float = 1.0
     points: bool = False  # sparse measurements: markers rather than a line
+    width: float = 1.5  # line width (ui points)
 
 
 def _series() -> list[_Series]:
@@ -84,7 +85,7 @@ def _series() -> list[_Series]:
         _Series("plots/height/estimate", "est_z", None, "estimate", ESTIMATE),
         _Series("plots/height/ekf", "height_ekf", None, "EKF", EKF),
         _Series("plots/height/complementary", "height_complementary", None, "complementary", COMPLEMENTARY),
-        _Series("plots/height/raw", "height_raw", None, "raw", RAW),
+        _Series("plots/height/raw", "height_raw", None, "raw", RAW, width=1.0),
         *(_Series(f"plots/height/raw/{k}", col, None, k, c, points=True) for k, (col, c) in MEAS.items()),
         _Series("plots/vertical_speed/true", "true_vel_w", 2, "true vz", TRUE),
         _Series("plots/vertical_speed/estimate", "est_vz", None, "estimate vz", ESTIMATE),
@@ -226,7 +227,7 @@ def blueprint(log: FlightLog | None = None) -> rrb.Blueprint:
             origin="/interference",
             name=f"interference (active: 1 + {FLAG_OFFSET:g}·i)",
             axis_y=rrb.ScalarAxis(range=(-0.15, 1.15 + FLAG_OFFSET * (n_flags - 1))) if n_flags else None,
-            plot_legend=corner,
+            plot_legend=rrb.PlotLegend(corner=rrb.Corner2D.LeftTop),  # flags are 0 before the first event
         ),
         rrb.TimeSeriesView(origin="/plots/vertical_speed", name="vertical speed (m/s)", plot_legend=hidden),
         rrb.Horizontal(
@@ -239,7 +240,7 @@ def blueprint(log: FlightLog | None = None) -> rrb.Blueprint:
             rrb.TimeSeriesView(origin="/plots/rotors", name="rotor thrust (N)", plot_legend=hidden),
             rrb.TimeSeriesView(origin="/plots/torque", name="torque command (N·m)", plot_legend=corner),
         ),
-        row_shares=[3, 2, 1, 2, 2],
+        row_shares=[4, 3, 1.2, 2.3, 2.3],
     )
     return rrb.Blueprint(
         rrb.Horizontal(left, right, column_shares=[2, 3]),
@@ -307,7 +308,7 @@ class _Recorder:
             style = (
                 rr.SeriesPoints(colors=[s.color], names=s.label, markers="circle", marker_sizes=1.5)
                 if s.points
-                else rr.SeriesLines(colors=[s.color], names=s.label, widths=1.5)
+                else rr.SeriesLines(colors=[s.color], names=s.label, widths=s.width)
             )
             rec.log(s.path, style, static=True)
         for i, key in enumerate(self._flag_keys):

@@ -190,16 +190,20 @@ class PositionGains(Strict):
     vel_i_zone_m: the integral only runs within this distance of the setpoint, m, (0, 1000] (integral
       separation: far away it holds its value, so it does not wind up while accelerating and braking).
     vel_max_mps: horizontal speed limit, m/s, (0, 20].
-    acc_max_mps2: horizontal acceleration limit, m/s², (0, 20]. tilt_max_rad: tilt limit, rad, (0, 1.2].
+    acc_max_mps2: horizontal acceleration limit, m/s², (0, 20]; 2 m/s² (about 11° of tilt) keeps the
+      attitude commands within what the attitude loops follow quickly: Han's ADRC, whose tracking
+      differentiator is tuned for 5° steps, takes 0.8 s for a 20° change, and with 4 m/s² the hold
+      oscillated at ±22° after a 1 m GNSS jump (paper_fig5_jamming_hold, RTK back at 22.5 s).
+    tilt_max_rad: tilt limit, rad, (0, 1.2].
     """
 
-    pos_p: Annotated[float, Field(gt=0.0, le=20.0)] = 1.0
-    vel_p: Annotated[float, Field(gt=0.0, le=50.0)] = 2.55
-    vel_i: Annotated[float, Field(ge=0.0, le=50.0)] = 2.55
+    pos_p: Annotated[float, Field(gt=0.0, le=20.0)] = 0.94
+    vel_p: Annotated[float, Field(gt=0.0, le=50.0)] = 3.16
+    vel_i: Annotated[float, Field(ge=0.0, le=50.0)] = 1.96
     vel_i_limit: Annotated[float, Field(ge=0.0, le=10.0)] = 2.0
-    vel_i_zone_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 0.17
+    vel_i_zone_m: Annotated[float, Field(gt=0.0, le=1000.0)] = 0.28
     vel_max_mps: Annotated[float, Field(gt=0.0, le=20.0)] = 3.0
-    acc_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 4.0
+    acc_max_mps2: Annotated[float, Field(gt=0.0, le=20.0)] = 2.0
     tilt_max_rad: Annotated[float, Field(gt=0.0, le=1.2)] = 0.5236
 
 

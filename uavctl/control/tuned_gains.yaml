@@ -191,31 +191,31 @@ position:
   parametrization: 'tuned: pos_p, vel_p, vel_i/vel_p in [0.01, 1] 1/s, vel_i_zone_m; fixed: limits'
   achieved:
     nominal:
-      rise_time_s: 1.68463
-      overshoot_pct: 0.0825
-      itae_m_s2: 6.51528
-      settling_2pct_s: 2.786
-      final_error_pct: 0.02213
-    headwind_0.5mps2:
-      rise_time_s: 1.88546
+      rise_time_s: 1.94541
       overshoot_pct: 0.0
-      itae_m_s2: 8.89208
-      settling_2pct_s: 5.044
-      final_error_pct: 0.05781
+      itae_m_s2: 9.93933
+      settling_2pct_s: 3.681
+      final_error_pct: 0.0805
+    headwind_0.5mps2:
+      rise_time_s: 2.34038
+      overshoot_pct: 0.0
+      itae_m_s2: 15.1879
+      settling_2pct_s: 6.112
+      final_error_pct: 0.26036
     slow_attitude_0.18s:
-      rise_time_s: 1.58156
-      overshoot_pct: 0.0204
-      itae_m_s2: 6.59134
-      settling_2pct_s: 2.708
-      final_error_pct: 0.03256
-  tilt_jitter_deg: 0.8323
+      rise_time_s: 1.75593
+      overshoot_pct: 1.9973
+      itae_m_s2: 9.27278
+      settling_2pct_s: 2.953
+      final_error_pct: 0.02575
+  tilt_jitter_deg: 0.9942
   evaluations: 250
   gains:
-    pos_p: 1.00799
-    vel_p: 2.55062
-    vel_i: 2.55062
+    pos_p: 0.940114
+    vel_p: 3.15818
+    vel_i: 1.95648
     vel_i_limit: 2.0
-    vel_i_zone_m: 0.174317
+    vel_i_zone_m: 0.276802
     vel_max_mps: 3.0
-    acc_max_mps2: 4.0
+    acc_max_mps2: 2.0
     tilt_max_rad: 0.5236
