@@ -153,7 +153,11 @@ def cmd_demo(args: argparse.Namespace) -> int:
                 scn, path, ["pid", "adrc"], estimators, args.seeds, out_root / scn.name, workers=args.workers
             )
         )
-    print(f"\nRuns are in {out_root}/; open one with `uavctl view {out_root}/<scenario>/<run>`.")
+    from uavctl.report import build_report
+
+    report = build_report(out_root)
+    print(f"\nRuns are in {out_root}/ and the paper's figures in {report}; open a run with")
+    print(f"`uavctl view {out_root}/<scenario>/<run>`.")
     return 0
 
 
