@@ -120,3 +120,15 @@ def test_setpoint_schedules():
     assert altitude_at(scn.setpoints, 100.0) == 1.5
     steps = attitude_schedule(load_scenario(ROOT / "scenarios" / "paper_fig8_pitch_step.yaml").setpoints)
     assert steps[0][0] == 2.0 and steps[0][1][1] == pytest.approx(0.0872665, abs=1e-6)
+
+
+def test_a_partial_gain_block_keeps_the_other_tuned_gains():
+    from uavctl.control.gains import load_tuned_gains
+
+    tuned = load_tuned_gains()["ladrc"]
+    scn = scenario_from_dict({"name": "x", "duration_s": 1, "controller": {"ladrc": {"axis": {"omega_c": 20.0}}}})
+    assert scn.controller.ladrc.axis.omega_c == 20.0
+    assert scn.controller.ladrc.axis.omega_o == tuned.axis.omega_o  # not the class default
+    assert scn.controller.pid == load_tuned_gains()["pid"]
+    with pytest.raises(ScenarioError, match=r"controller\.ladrc\.axis\.omega_c"):
+        scenario_from_dict({"name": "x", "duration_s": 1, "controller": {"ladrc": {"axis": {"omega_c": -1.0}}}})

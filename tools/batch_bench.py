@@ -21,7 +21,9 @@ import shutil
 import statistics
 import tempfile
 import time
+from collections.abc import Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor, wait
+from contextlib import contextmanager
 from pathlib import Path
 
 import psutil  # a dependency of dask.distributed
@@ -121,6 +123,46 @@ def load() -> str:
     return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} CPUs"
 
 
+# Worker settings for long pure-Python tasks: Dask's statistical profiler samples the task thread every
+# 10 ms and the event loop ticks every 20 ms; both take the GIL from the flight. Measured on the 2-CPU
+# development machine, quiet: 100 flights 17-26% slower than on the process pool with Dask's defaults,
+# 11-19% with these (the scheduler and the nannies still share the two CPUs with the workers).
+CPU_BOUND_DASK = {"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "1s"}
+
+
+@contextmanager
+def dask_config(settings: dict) -> Iterator[None]:
+    import dask
+
+    with dask.config.set(settings):
+        yield
+
+
+def dask_vs_pool(label: str, runs: list[batch.RunSpec], pool: Executor, repeats: int) -> None:
+    """The same flights on the 2-worker pool and on a fresh 2-worker LocalCluster, interleaved."""
+    import dask
+    import distributed
+
+    t0 = time.perf_counter()
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+                                       dashboard_address=None)
+    samples: dict[str, list] = {"pool": [], "dask": []}
+    with cluster, distributed.Client(cluster) as client:
+        client.run(_warm)
+        seen = client.run(lambda: (dask.config.get("distributed.worker.profile.enabled"),
+                                   dask.config.get("distributed.admin.tick.interval")))
+        profiler, tick = next(iter(seen.values()))
+        print(f"{label} (workers: profiler {'on' if profiler else 'off'}, tick {tick}); "
+              f"cluster start-up and warm-up {time.perf_counter() - t0:.2f} s (not counted)")
+        executor = client.get_executor(pure=False)
+        for _ in range(repeats):
+            samples["pool"].append(timed_batch(runs, pool, 3))
+            samples["dask"].append(timed_batch(runs, executor, 4))
+    t_pool = _report("local pool", len(runs), samples["pool"])
+    t_dask = _report("Dask      ", len(runs), samples["dask"])
+    print(f"  Dask overhead: {100.0 * (t_dask / t_pool - 1.0):+.1f}% (target <= +10%)")
+
+
 def _report(name: str, flights: int, samples: list[tuple[float, float, float]], unit: str = "flights") -> float:
     """Print min and median wall time of the repeats, others' and the driver's CPU load; return the min."""
     walls = sorted(w for w, _, _ in samples)
@@ -165,28 +207,9 @@ def main() -> None:
             print(f"  speed-up 2 vs 1 workers: {best1 / best2:.2f}x (target >= 1.8x)")
         if args.only == "scaling":
             return
-        import dask
-        import distributed
-
-        profiler = dask.config.get("distributed.worker.profile.enabled")
-        print(f"Dask worker statistical profiler: {'on' if profiler else 'off'} "
-              "(distributed.worker.profile.enabled)")
-
-        n = args.dask_flights
-        t0 = time.perf_counter()
-        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                                           dashboard_address=None)
-        with cluster, distributed.Client(cluster) as client:
-            client.run(_warm)
-            print(f"Dask cluster start-up and warm-up {time.perf_counter() - t0:.2f} s (not counted)")
-            dask_ex = client.get_executor(pure=False)
-            for _ in range(args.repeats):
-                samples["pool2_dask_n"].append(timed_batch(runs[:n], pool2, 3))
-                samples["dask"].append(timed_batch(runs[:n], dask_ex, 4))
-            print("Dask vs local pool, 2 workers each:")
-            t_pool = _report("local pool", n, samples["pool2_dask_n"])
-            t_dask = _report("Dask      ", n, samples["dask"])
-        print(f"  Dask overhead: {100.0 * (t_dask / t_pool - 1.0):+.1f}% (target <= +10%)")
+        for label, config in (("Dask defaults", {}), ("Dask tuned for CPU-bound tasks", CPU_BOUND_DASK)):
+            with dask_config(config):
+                dask_vs_pool(label, runs[: args.dask_flights], pool2, args.repeats)
     print(f"after: {load()}")
 
 

@@ -354,11 +354,12 @@ def single_threaded_blas() -> int:
     """Tell every OpenBLAS loaded in this process to use one thread; returns how many were told.
 
     A flight's matrices are 6x6, so BLAS threads never help it, and OpenBLAS's idle threads spin: two
-    pool workers with a BLAS thread pool each oversubscribe two cores (measured here: 2 workers gave
-    1.3x the flights/min of 1 worker; with one BLAS thread 1.8x). OPENBLAS_NUM_THREADS is read only when
-    numpy loads, and a forked worker inherits numpy loaded, so the libraries are told directly, as
-    threadpoolctl does; Linux lists them in /proc/self/maps (elsewhere only the variable is set, which
-    helps workers that start fresh). Dask's nanny already sets the variable for its workers.
+    pool workers with a BLAS thread pool each oversubscribe two cores (measured on 2 CPUs: 2 workers
+    gave 1.3x the flights/min of 1 worker; with one BLAS thread 1.8-1.9x, the machine's own ceiling).
+    OPENBLAS_NUM_THREADS is read only when numpy loads, and a forked worker inherits numpy loaded, so
+    the libraries are told directly, as threadpoolctl does; Linux lists them in /proc/self/maps
+    (elsewhere only the variable is set, which helps workers that start fresh). Dask's nanny already
+    sets the variable for its workers.
     """
     os.environ["OPENBLAS_NUM_THREADS"] = "1"
     try:
@@ -559,25 +560,34 @@ class BatchResult:
 
 
 class _Summary:
-    """The batch's rows, written to disk at most every `every_s` seconds (and on `flush`)."""
+    """The batch's rows, written to disk as runs finish (and on `flush`).
+
+    Writes are at least `every_s` apart, and at least 50 times as far apart as the last write took: a
+    large summary is rewritten less often, so that the driver never takes more than ~2% of a CPU from
+    the workers it shares the machine with. `every_s` 0 writes after every run.
+    """
 
     def __init__(self, out_dir: Path, order: list[str], every_s: float) -> None:
         self.out_dir, self.every_s = out_dir, every_s
         self.rank = {rid: i for i, rid in enumerate(order)}
         self.rows: dict[str, dict[str, Any]] = {}
         self.last = -math.inf
+        self.cost_s = 0.0
 
     def add(self, row: dict[str, Any]) -> None:
         self.rows[row["run_id"]] = row
-        if time.monotonic() - self.last >= self.every_s:
+        interval = max(self.every_s, 50.0 * self.cost_s) if self.every_s > 0 else 0.0
+        if time.monotonic() - self.last >= interval:
             self.flush()
 
     def ordered(self) -> list[dict[str, Any]]:
         return sorted(self.rows.values(), key=lambda r: self.rank[r["run_id"]])
 
     def flush(self) -> None:
+        start = time.monotonic()
         write_summary(self.out_dir, self.ordered())
         self.last = time.monotonic()
+        self.cost_s = self.last - start
 
 
 def _prepare(run_dir: Path) -> None:

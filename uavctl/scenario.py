@@ -302,12 +302,30 @@ def format_validation_error(source: str, exc: ValidationError, raw: Any) -> str:
     return "\n".join(lines)
 
 
+def _merged(base: dict, override: dict) -> dict:
+    """`base` with `override`'s keys replacing its own, recursively into nested mappings."""
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = _merged(base[key], value) if isinstance(value, dict) and isinstance(base.get(key), dict) else value
+    return out
+
+
 def scenario_from_dict(data: Any, source: str = "<scenario>", source_hash: str = "") -> Scenario:
     """Validate a mapping as a Scenario; errors become one ScenarioError naming `source` and key paths."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: the top level must be a mapping of keys, got {type(data).__name__}")
     data = dict(data)
     data.pop("source_hash", None)
+    controller = data.get("controller")
+    if isinstance(controller, dict):
+        # A partial gain block changes only what it names: the rest keeps the tuned values.
+        tuned = load_tuned_gains()
+        data["controller"] = {
+            key: _merged(tuned[key].model_dump(mode="json"), value)
+            if key in tuned and isinstance(value, dict)
+            else value
+            for key, value in controller.items()
+        }
     try:
         # Validated as JSON: strict mode then takes YAML lists for tuples, and ints for floats, while
         # still refusing "3" for a number or 1 for a boolean.
