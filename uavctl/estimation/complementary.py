@@ -70,10 +70,7 @@ class ComplementaryFilter:
         self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
     ) -> AltitudeEstimate:
         """Integrate the acceleration to t_s, then correct with the active source's latest height."""
-        for sample in heights:
-            self._ref.note(sample)
-        source = self._ref.active(t_s)
-        new_ref = next((s for s in reversed(heights) if s.source == source), None)
+        source, new_ref = self._ref.newest_of_active(t_s, heights)
 
         if self._t is None:
             self._align_until = t_s + self.config.align_s if self.config.align_s > 0.0 else None

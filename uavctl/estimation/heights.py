@@ -9,6 +9,7 @@ barometer over seconds).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Annotated
 
 import numpy as np
@@ -117,6 +118,15 @@ class ReferenceSelector:
         if last is None or t_s - last > self._cfg.source_timeout_s:
             return False
         return source != "ultrasonic" or self._last_z[source] <= self._cfg.ultrasonic_max_height_m
+
+    def newest_of_active(
+        self, t_s: float, heights: Sequence[HeightSample]
+    ) -> tuple[HeightSource, HeightSample | None]:
+        """Note `heights`, then return the active source and its newest sample among them (if any)."""
+        for sample in heights:
+            self.note(sample)
+        source = self.active(t_s)
+        return source, next((s for s in reversed(heights) if s.source == source), None)
 
     def active(self, t_s: float, healthy: dict[str, bool] | None = None) -> HeightSource:
         """The highest-priority available (and healthy, if `healthy` is given) source, or "none"."""

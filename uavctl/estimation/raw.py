@@ -54,10 +54,7 @@ class RawHeight:
         self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
     ) -> AltitudeEstimate:
         """Take the newest sample of the active source; hold the last values when none arrived."""
-        for sample in heights:
-            self._ref.note(sample)
-        source = self._ref.active(t_s)
-        new = next((s for s in reversed(heights) if s.source == source), None)
+        source, new = self._ref.newest_of_active(t_s, heights)
         if new is not None:
             last = self._last
             if last is not None and last.source == new.source and new.t_s > last.t_s:
