@@ -110,3 +110,12 @@ def test_results_are_identical_across_processes(tmp_path):
     za, zb = np.load(tmp_path / "a" / "flight.npz"), np.load(tmp_path / "b" / "flight.npz")
     for key in za.files:
         np.testing.assert_array_equal(za[key], zb[key], err_msg=key)
+
+
+def test_the_x_airframe_flies_with_the_same_stack():
+    """The mixer builds its allocation from the model: an X frame needs no other change."""
+    spec = dict(SHORT, vehicle={"model": "scene_x.xml", "start_pos_m": [0.0, 0.0, 3.0]})
+    log = fly(scenario_from_dict(spec))
+    assert log.outcome == "ok"
+    assert 3.0 < np.degrees(log.true_euler[log.t_s > 2.5, 1]).mean() < 7.0
+    assert np.abs(log.true_pos_w[:, 2] - 3.0).max() < 0.3

@@ -83,3 +83,11 @@ def test_roll_pitch_scaled_only_when_their_spread_exceeds_the_range(mixer):
     w = mixer.unmix(t)
     assert w[2] / w[1] == pytest.approx(0.5)  # direction of the roll/pitch request kept
     assert t.max() - t.min() == pytest.approx(8.0)
+
+
+def test_x_model_allocation_comes_from_its_sites():
+    m = Mixer.from_plant(Plant("scene_x.xml"))
+    a = 0.225 / np.sqrt(2)
+    assert m.B[1] == pytest.approx([-a, a, a, -a], abs=1e-6)  # roll: y of each rotor
+    assert m.B[2] == pytest.approx([-a, a, -a, a], abs=1e-6)  # pitch: -x of each rotor
+    assert m.B[3] == pytest.approx([-0.016, -0.016, 0.016, 0.016])
