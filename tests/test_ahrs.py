@@ -9,8 +9,8 @@ import pytest
 from pydantic import ValidationError
 
 from uavctl.estimation import Ahrs, AhrsConfig, TruthAttitude, make_ahrs
-from uavctl.estimation.attitude import euler_from_quat, quat_from_euler, rotate, rotate_inv
 from uavctl.messages import ImuSample, MagSample, TrueState
+from uavctl.rotations import euler_to_quat, quat_to_euler, rotate, rotate_inv
 
 G = 9.81
 DT = 0.002  # 500 Hz IMU
@@ -56,7 +56,7 @@ def still(q: np.ndarray, seconds: float) -> tuple[list[np.ndarray], list[np.ndar
 
 def test_converges_from_level_to_a_tilted_attitude_and_learns_the_gyro_bias() -> None:
     # GIVEN a still body at roll 20°, pitch -10°, yaw 60°, the filter started level, a gyro bias
-    q = np.array(quat_from_euler(math.radians(20), math.radians(-10), math.radians(60)))
+    q = np.array(euler_to_quat(math.radians(20), math.radians(-10), math.radians(60)))
     bias = (0.006, -0.004, 0.003)
     ahrs = Ahrs(SCENE_FIELD, FAST, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
     qs, ws = still(q, 40.0)
@@ -71,7 +71,7 @@ def test_converges_from_level_to_a_tilted_attitude_and_learns_the_gyro_bias() ->
 
 
 def test_alignment_on_the_mean_of_the_first_samples() -> None:
-    q = np.array(quat_from_euler(math.radians(-15), math.radians(25), math.radians(-120)))
+    q = np.array(euler_to_quat(math.radians(-15), math.radians(25), math.radians(-120)))
     ahrs = Ahrs(SCENE_FIELD)  # no initial attitude: align on the first align_samples samples
     n = AhrsConfig().align_samples
     bias = (0.004, -0.003, 0.002)
@@ -94,7 +94,7 @@ def test_motion_acceleration_keeps_an_accelerating_tilt() -> None:
     given (GNSS-aided), the estimate keeps the true 5°.
     """
     pitch = math.radians(5.0)
-    q = quat_from_euler(0.0, pitch, 0.0)
+    q = euler_to_quat(0.0, pitch, 0.0)
     thrust = G / math.cos(pitch)
     f_b = np.array([0.0, 0.0, thrust])  # specific force of an accelerating multirotor (no drag)
     a_w = (G * math.tan(pitch), 0.0, 0.0)
@@ -112,7 +112,7 @@ def test_motion_acceleration_keeps_an_accelerating_tilt() -> None:
 def test_yaw_comes_from_the_magnetometer(field_w) -> None:
     # GIVEN a level body at yaw 100° and the filter started at yaw 0
     yaw = math.radians(100)
-    q = np.array(quat_from_euler(0.0, 0.0, yaw))
+    q = np.array(euler_to_quat(0.0, 0.0, yaw))
     ahrs = Ahrs(field_w, FAST, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
     qs, ws = still(q, 20.0)
     for imu, mag in imu_stream(qs, ws, field_w, 3):
@@ -127,7 +127,7 @@ def test_tracks_a_rotating_body() -> None:
     # (true attitude integrated finely)
     n = round(20.0 / DT)
     rest = AhrsConfig().align_samples
-    q = np.array(quat_from_euler(0.0, 0.0, 0.0))
+    q = np.array(euler_to_quat(0.0, 0.0, 0.0))
     qs, ws = [], []
     for k in range(n):
         t = (k - rest) * DT
@@ -147,7 +147,7 @@ def test_tracks_a_rotating_body() -> None:
 
 
 def test_accel_up_is_world_vertical_acceleration() -> None:
-    q = quat_from_euler(math.radians(10), math.radians(5), 0.3)
+    q = euler_to_quat(math.radians(10), math.radians(5), 0.3)
     ahrs = Ahrs(SCENE_FIELD, initial_quat_wb=q)
     # At rest the specific force is R^T·g·ẑ: no vertical acceleration
     f = np.array(rotate_inv(q, (0.0, 0.0, G)))
@@ -166,13 +166,13 @@ def test_initial_estimate_and_euler_round_trip() -> None:
     np.testing.assert_allclose(est.quat_wb, [1, 0, 0, 0])
     assert est.accel_up_mps2 == pytest.approx(0.0)
     for e in [(0.1, -0.2, 3.0), (-1.2, 0.7, -2.0), (0.0, 1.5, 0.4)]:
-        np.testing.assert_allclose(euler_from_quat(*quat_from_euler(*e)), e, atol=1e-12)
+        np.testing.assert_allclose(quat_to_euler(*euler_to_quat(*e)), e, atol=1e-12)
     # Positive pitch tilts the nose (body x) down (messages.py convention)
-    assert rotate(quat_from_euler(0.0, 0.3, 0.0), (1.0, 0.0, 0.0))[2] < 0
+    assert rotate(euler_to_quat(0.0, 0.3, 0.0), (1.0, 0.0, 0.0))[2] < 0
 
 
 def test_truth_attitude_is_labelled_and_uses_the_given_state() -> None:
-    q = np.array(quat_from_euler(0.2, -0.1, 1.0))
+    q = np.array(euler_to_quat(0.2, -0.1, 1.0))
     state = TrueState(
         t_s=1.5,
         pos_w=np.zeros(3),
@@ -198,7 +198,7 @@ def test_bad_inputs_are_errors() -> None:
 
 def test_alignment_waits_for_a_sample_that_shows_gravity() -> None:
     # GIVEN MuJoCo's first accelerometer sample (0 at t = 0), then a body pitched 30° at rest
-    q = np.array(quat_from_euler(0.0, math.radians(30), 0.0))
+    q = np.array(euler_to_quat(0.0, math.radians(30), 0.0))
     ahrs = Ahrs(SCENE_FIELD, FAST)
     first = ahrs.update(ImuSample(0.0, np.zeros(3), np.zeros(3)))
     np.testing.assert_allclose(first.quat_wb, [1, 0, 0, 0])

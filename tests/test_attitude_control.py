@@ -36,7 +36,7 @@ def fly(ctrl, setpoint: np.ndarray, duration_s: float, euler0=(0.0, 0.0, 0.0)) -
     zero-order hold. Returns the Euler angles (N, 3) at 1 kHz."""
     dt = 0.001
     lag = 1.0 - math.exp(-dt / 0.03)
-    q = euler_to_quat(*euler0)
+    q = np.array(euler_to_quat(*euler0))
     w = np.zeros(3)
     tau = np.zeros(3)
     tau_cmd = np.zeros(3)
@@ -162,7 +162,7 @@ def test_attitude_controllers_never_return_nan_and_respect_the_torque_limits(kin
     ctrl = make_attitude_controller(kind, gains, DT_CTRL, INERTIA)
     limits = np.array([gains.torque_max_rp_nm, gains.torque_max_rp_nm, gains.torque_max_yaw_nm])
     for k, (r, p, y, wx, wy, wz) in enumerate(states):
-        quat, euler, omega = euler_to_quat(r, p, y), np.array([r, p, y]), np.array([wx, wy, wz])
+        quat, euler, omega = np.array(euler_to_quat(r, p, y)), np.array([r, p, y]), np.array([wx, wy, wz])
         att = AttitudeEstimate(k * DT_CTRL, quat, euler, omega, 0.0, "ahrs")
         tau = ctrl.update(np.array(setpoint), att)
         assert tau.shape == (3,)

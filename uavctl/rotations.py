@@ -4,8 +4,7 @@ These run at up to 500 Hz, so they use `math` on scalars rather than numpy ufunc
 """
 
 import math
-
-import numpy as np
+from collections.abc import Sequence
 
 
 def quat_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
@@ -17,19 +16,34 @@ def quat_to_euler(w: float, x: float, y: float, z: float) -> tuple[float, float,
     return roll, pitch, yaw
 
 
-def euler_to_quat(roll: float, pitch: float, yaw: float) -> np.ndarray:
+def euler_to_quat(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
     """Body->world quaternion (w, x, y, z) of ZYX Euler angles (rad)."""
-    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
-    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
-    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (
+        cr * cp * cy + sr * sp * sy,
+        sr * cp * cy - cr * sp * sy,
+        cr * sp * cy + sr * cp * sy,
+        cr * cp * sy - sr * sp * cy,
     )
+
+
+def rotate(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """R(q)·v: a body vector in the world."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    return (
+        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
+        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z - w * x) * vz,
+        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
+    )
+
+
+def rotate_inv(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """R(q)ᵀ·v: a world vector in the body."""
+    w, x, y, z = q
+    return rotate((w, -x, -y, -z), v)
 
 
 def tilt_cos(w: float, x: float, y: float, z: float) -> float:

@@ -19,6 +19,7 @@ from pydantic import Field
 
 from uavctl.config import Strict
 from uavctl.messages import AttitudeEstimate, ImuSample, MagSample, TrueState
+from uavctl.rotations import euler_to_quat, quat_to_euler, rotate, rotate_inv, wrap_pi
 
 
 class AhrsConfig(Strict):
@@ -48,50 +49,7 @@ class AhrsConfig(Strict):
     """s, step assumed for the first sample (500 Hz IMU); later steps come from the timestamps."""
 
 
-def euler_from_quat(w: float, x: float, y: float, z: float) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw) of a body -> world quaternion."""
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    s = 2.0 * (w * y - z * x)
-    pitch = math.asin(1.0 if s > 1.0 else -1.0 if s < -1.0 else s)
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def quat_from_euler(roll: float, pitch: float, yaw: float) -> tuple[float, float, float, float]:
-    """The body -> world quaternion (w, x, y, z) of ZYX Euler angles."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def rotate(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """R(q)·v: a body vector in the world."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    return (
-        (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y - w * z) * vy + 2.0 * (x * z + w * y) * vz,
-        2.0 * (x * y + w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z - w * x) * vz,
-        2.0 * (x * z - w * y) * vx + 2.0 * (y * z + w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz,
-    )
-
-
-def rotate_inv(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
-    """R(q)ᵀ·v: a world vector in the body."""
-    w, x, y, z = q
-    return rotate((w, -x, -y, -z), v)
-
-
 _array = np.array
-
-
-def _wrap_pi(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 class Ahrs:
@@ -158,15 +116,15 @@ class Ahrs:
         pitch = math.atan2(-ax, math.hypot(ay, az))
         yaw = 0.0
         if mag is not None:
-            q_tilt = quat_from_euler(roll, pitch, 0.0)
+            q_tilt = euler_to_quat(roll, pitch, 0.0)
             hx, hy, _ = rotate(q_tilt, mag.field_b.tolist())
-            yaw = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
-        self._q = quat_from_euler(roll, pitch, yaw)
+            yaw = wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
+        self._q = euler_to_quat(roll, pitch, yaw)
 
     def update(self, imu: ImuSample, mag: MagSample | None = None) -> AttitudeEstimate:
         """One Mahony step with this IMU sample (and the magnetometer sample, if one is new).
 
-        Hot path (500 Hz): `rotate`, `rotate_inv`, `euler_from_quat` and `_estimate` are inlined with
+        Hot path (500 Hz): `rotate`, `rotate_inv`, `quat_to_euler` and `_estimate` are inlined with
         the same operations in the same order, so the numbers are bit-identical to calling them.
         """
         cfg = self.config
@@ -232,7 +190,7 @@ class Ahrs:
             hx = (1.0 - 2.0 * (y * y + z * z)) * bx + 2.0 * (x * y - w * z) * by + 2.0 * (x * z + w * y) * bz
             hy = 2.0 * (x * y + w * z) * bx + (1.0 - 2.0 * (x * x + z * z)) * by + 2.0 * (y * z - w * x) * bz
             if hx != 0.0 or hy != 0.0:
-                d = _wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
+                d = wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
                 em0, em1, em2 = d * ux, d * uy, d * uz
         ka, km = cfg.kp_accel, cfg.kp_mag
         ex, ey, ez = ka * ea0 + km * em0, ka * ea1 + km * em1, ka * ea2 + km * em2
@@ -268,7 +226,7 @@ class Ahrs:
                 inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
                 w, x, y, z = w * inv, x * inv, y * inv, z * inv
         q = self._q = (w, x, y, z)
-        # _estimate inlined: f_w = R·f_b; accel_up = f_w,z − g; euler_from_quat.
+        # _estimate inlined: f_w = R·f_b; accel_up = f_w,z − g; quat_to_euler.
         xx, yy, zz = x * x, y * y, z * z
         fx = (1.0 - 2.0 * (yy + zz)) * ax + 2.0 * (x * y - w * z) * ay + 2.0 * (x * z + w * y) * az
         fy = 2.0 * (x * y + w * z) * ax + (1.0 - 2.0 * (xx + zz)) * ay + 2.0 * (y * z - w * x) * az
@@ -297,7 +255,7 @@ def _estimate(
     est = AttitudeEstimate(
         t_s=t_s,
         quat_wb=np.array(q),
-        euler_rad=np.array(euler_from_quat(*q)),
+        euler_rad=np.array(quat_to_euler(*q)),
         omega_b=np.array(omega_b),
         accel_up_mps2=fz - g,
         source=source,
