@@ -165,6 +165,7 @@ class Flight:
         z_sp = altitude_at(scn.setpoints, 0.0)
         att_i = 0
         feed_back = getattr(self.attitude_ctrl, "applied", None)
+        attitude_source = self.ahrs if self.ahrs is not None else self.truth_attitude
         side_by_side = [(s[f"height_{name}"], est) for name, est in self.altitude.items()]
         last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
         row = 0
@@ -180,7 +181,6 @@ class Flight:
                 # would cancel the wind), or the at-rest alignment learns the wind as a sensor bias.
                 self.disturbances.apply(plant, k)
             # 2. estimators
-            source = self.ahrs if self.ahrs is not None else self.truth_attitude
             new_attitude = False
             if meas.imu is not None and self.ahrs is not None:
                 att_est = self.ahrs.update(meas.imu, meas.mag)
@@ -189,7 +189,7 @@ class Flight:
                 att_est = self.truth_attitude.estimate(plant.truth())
                 new_attitude = True
             if new_attitude:  # accumulate its accelerations for the 100 Hz estimators
-                ax, ay = source.accel_xy_w()
+                ax, ay = attitude_source.accel_xy_w()
                 acc_up_sum += att_est.accel_up_mps2
                 acc_x_sum += ax
                 acc_y_sum += ay
