@@ -143,7 +143,6 @@ class Flight:
         log.steps = self._steps()
         sink = live(log) if live else None
         sent = 0
-        s = log.series
 
         active = self.altitude.get(self.estimator_kind)
         start = plant.pos_w
@@ -166,8 +165,11 @@ class Flight:
         att_i = 0
         feed_back = getattr(self.attitude_ctrl, "applied", None)
         attitude_source = self.ahrs if self.ahrs is not None else self.truth_attitude
-        side_by_side = [(s[f"height_{name}"], est) for name, est in self.altitude.items()]
-        last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
+        ekf, complementary, raw = (self.altitude[name] for name in ("ekf", "complementary", "raw"))
+        table = log.table
+        # the newest measurement of each height sensor since the last log row (NaN: none)
+        last_baro = last_gnss = last_range = math.nan
+        last_fix = 0
         row = 0
 
         k = 0
@@ -196,18 +198,18 @@ class Flight:
                 acc_n += 1
             if meas.baro is not None:
                 pending.append(heights.from_baro(meas.baro))
-                last["baro"] = meas.baro.height_m
+                last_baro = meas.baro.height_m
             if meas.gnss is not None:
                 pending_gnss = meas.gnss
                 h = heights.from_gnss(meas.gnss)
                 if h is not None:
                     pending.append(h)
-                    last["gnss"] = h.z_m
-                    last["fix"] = _FIX_CODE[meas.gnss.fix]
+                    last_gnss = h.z_m
+                    last_fix = _FIX_CODE[meas.gnss.fix]
             if meas.range is not None:
                 h = self.range_to_height(meas.range, att_est.euler_rad)
                 pending.append(h)
-                last["range"] = h.z_m
+                last_range = h.z_m
             if k % p_est == 0:
                 acc_up = acc_up_sum / acc_n if acc_n else None
                 acc_xy = np.array([acc_x_sum / acc_n, acc_y_sum / acc_n]) if acc_n else None
@@ -227,7 +229,8 @@ class Flight:
                 acc_up_sum, acc_x_sum, acc_y_sum, acc_n = 0.0, 0.0, 0.0, 0
             # 3. setpoints and the height loop
             if self.plan is None:
-                z_sp = altitude_at(scn.setpoints, t)
+                if k % p_hgt == 0 or k % p_log == 0:  # the only ticks that read z_sp
+                    z_sp = altitude_at(scn.setpoints, t)
                 while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
                     sp_euler = np.array(self.att_schedule[att_i][1])
                     att_i += 1
@@ -254,32 +257,39 @@ class Flight:
             # 5. log, outcome
             if k % p_log == 0:
                 truth = plant.truth()
-                s["t_s"][row] = t
-                s["true_pos_w"][row] = truth.pos_w
-                s["true_vel_w"][row] = truth.vel_w
-                s["true_euler"][row] = truth.euler_rad
-                s["true_omega_b"][row] = truth.omega_b
-                s["true_quat"][row] = truth.quat_wb
-                s["meas_baro_z"][row] = last["baro"]
-                s["meas_gnss_z"][row] = last["gnss"]
-                s["meas_gnss_fix"][row] = last["fix"]
-                s["meas_range_z"][row] = last["range"]
-                last = {"baro": math.nan, "gnss": math.nan, "fix": 0, "range": math.nan}
-                s["est_z"][row] = alt_est.z_m
-                s["est_vz"][row] = alt_est.vz_mps
-                s["est_z_std"][row] = alt_est.z_std_m
-                s["est_vz_std"][row] = alt_est.vz_std_mps
-                s["est_source"][row] = _SOURCE_CODE[alt_est.source]
-                s["est_euler"][row] = att_est.euler_rad
-                s["est_pos_xy"][row] = hor_est.pos_xy_m
-                for column, est in side_by_side:
-                    column[row] = est.estimate().z_m
-                s["sp_pos_w"][row] = (sp_xy[0], sp_xy[1], z_sp)
-                s["sp_euler"][row] = sp_euler
-                s["cmd_collective"][row] = collective
-                s["cmd_torque_b"][row] = torque
-                s["rotor_cmd"][row] = thrusts
-                s["rotor_thrust"][row] = plant.rotor_thrusts_n
+                # one row in SERIES_SHAPES order (uavctl/flightlog.py)
+                table[row] = [
+                    t,
+                    *truth.pos_w.tolist(),
+                    *truth.vel_w.tolist(),
+                    *truth.euler_rad.tolist(),
+                    *truth.omega_b.tolist(),
+                    *truth.quat_wb.tolist(),
+                    last_baro,
+                    last_gnss,
+                    last_fix,
+                    last_range,
+                    alt_est.z_m,
+                    alt_est.vz_mps,
+                    alt_est.z_std_m,
+                    alt_est.vz_std_mps,
+                    _SOURCE_CODE[alt_est.source],
+                    *att_est.euler_rad.tolist(),
+                    *hor_est.pos_xy_m.tolist(),
+                    ekf.estimate().z_m,
+                    complementary.estimate().z_m,
+                    raw.estimate().z_m,
+                    sp_xy[0],
+                    sp_xy[1],
+                    z_sp,
+                    *sp_euler,
+                    collective,
+                    *torque,
+                    *thrusts,
+                    *plant.rotor_thrusts_n.tolist(),
+                ]
+                last_baro = last_gnss = last_range = math.nan
+                last_fix = 0
                 log.health[row] = [alt_est.health.get(n, False) for n in health_names]
                 row += 1
                 log.n = row

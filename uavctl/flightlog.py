@@ -70,6 +70,9 @@ SERIES_SHAPES: dict[str, tuple[int, ...]] = {
 }
 
 
+ROW_WIDTH = sum(int(np.prod(shape)) for shape in SERIES_SHAPES.values())  # floats in one row, in SERIES_SHAPES order
+
+
 @dataclass(frozen=True)
 class Window:
     """An interference event's window."""
@@ -108,12 +111,20 @@ class FlightLog:
     outcome_cause: str = ""
     windows: list[Window] = field(default_factory=list)
     steps: list[Step] = field(default_factory=list)
+    table: np.ndarray | None = field(default=None, repr=False)
+    """(rows, ROW_WIDTH) while the flight writes: `series` are column views of it, so the loop writes a
+    row with one assignment of ROW_WIDTH floats in SERIES_SHAPES order (one numpy call, not 26)."""
 
     @classmethod
     def allocate(cls, rows: int, health_names: tuple[str, ...], **meta) -> FlightLog:
-        series = {k: np.full((rows, *shape), np.nan) for k, shape in SERIES_SHAPES.items()}
+        table = np.full((rows, ROW_WIDTH), np.nan)
+        series, col = {}, 0
+        for k, shape in SERIES_SHAPES.items():
+            width = int(np.prod(shape))
+            series[k] = table[:, col] if shape == () else table[:, col : col + width]
+            col += width
         health = np.zeros((rows, len(health_names)), dtype=bool)
-        return cls(series=series, health=health, health_names=health_names, **meta)
+        return cls(series=series, health=health, health_names=health_names, table=table, **meta)
 
     def __getattr__(self, name: str) -> np.ndarray:
         """Column access as attributes (log.t_s), trimmed to the rows written."""
@@ -123,9 +134,10 @@ class FlightLog:
         raise AttributeError(name)
 
     def trim(self) -> None:
-        """Drop the unwritten rows (after a flight that ended early)."""
-        self.series = {k: v[: self.n] for k, v in self.series.items()}
+        """Drop the unwritten rows (after a flight that ended early); columns become contiguous arrays."""
+        self.series = {k: np.ascontiguousarray(v[: self.n]) for k, v in self.series.items()}
         self.health = self.health[: self.n]
+        self.table = None
 
     def meta(self) -> dict:
         return {

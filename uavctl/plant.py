@@ -151,6 +151,9 @@ class Plant:
         self._quat = d.sensor("quat").data
         self._vel = d.sensor("linvel").data
         self._range = d.sensor("sonar").data
+        self._ctrl = d.ctrl  # views kept once: MuJoCo's accessors build a new array object per call
+        self._act = d.act
+        self._cos_max_tilt = math.cos(self.crash_limits.max_tilt_rad)
         # accel then gyro, one view when MuJoCo stores them next to each other (for `imu_values`)
         acc_adr, gyro_adr = int(m.sensor("accel").adr[0]), int(m.sensor("gyro").adr[0])
         self._imu_view = d.sensordata[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
@@ -207,11 +210,11 @@ class Plant:
 
     def apply(self, thrusts_n: np.ndarray) -> None:
         """Command the four rotor thrusts (N); MuJoCo clamps to ctrlrange and applies the motor lag."""
-        self.data.ctrl[:] = thrusts_n
+        self._ctrl[:] = thrusts_n
 
     def step(self, n: int = 1) -> None:
         """Advance the physics by n steps."""
-        mujoco.mj_step(self.model, self.data, nstep=n)
+        mujoco.mj_step(self.model, self.data, n)
 
     def set_wind(self, wind_w: np.ndarray) -> None:
         """Air velocity in the world (m/s), seen by MuJoCo's fluid drag."""
@@ -271,7 +274,7 @@ class Plant:
     @property
     def rotor_thrusts_n(self) -> np.ndarray:
         """Thrust each rotor produces now (after the motor lag)."""
-        return self.data.act.copy()
+        return self._act.copy()
 
     def euler_rad(self) -> tuple[float, float, float]:
         w, x, y, z = self._quat.tolist()
@@ -300,7 +303,7 @@ class Plant:
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         vz_before = self._last_vz
         self._last_vz = float(self._vel[2])
-        if cos_tilt < math.cos(self.crash_limits.max_tilt_rad):
+        if cos_tilt < self._cos_max_tilt:
             return f"tilt {math.degrees(math.acos(max(-1.0, cos_tilt))):.0f} deg past the limit"
         d = self.data
         for i in range(d.ncon):
