@@ -4,8 +4,12 @@ dead reckoning, gating, fault handling, reference switching, lag against the com
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -14,6 +18,7 @@ from filterpy.kalman import ExtendedKalmanFilter
 from pydantic import ValidationError
 from scipy.stats import chi2
 
+import uavctl
 from uavctl.estimation import (
     AltitudeEkf,
     ComplementaryConfig,
@@ -23,8 +28,8 @@ from uavctl.estimation import (
     make_altitude_estimator,
     make_altitude_estimators,
 )
-from uavctl.estimation.altitude_ekf import AltitudeFilter
-from uavctl.estimation.heights import ReferenceConfig, ReferenceSelector, from_baro, from_gnss
+from uavctl.estimation.altitude_ekf import AltitudeFilter, _matmul, fma
+from uavctl.estimation.heights import ReferenceConfig, ReferenceSelector, altitude_estimate, from_baro, from_gnss
 from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, RangeSample
 
 DT = 0.01  # s, estimator step (100 Hz)
@@ -367,6 +372,63 @@ def test_scalar_update_equals_filterpy_update() -> None:
     np.testing.assert_allclose(ours.P, ref.P, rtol=1e-10, atol=1e-14)
 
 
+def test_fma_rounds_once() -> None:
+    # (1 + u)(1 − u) − 1 = −u² exactly, which a separate multiply would round to 0
+    u = 2.0**-30
+    assert fma(1.0 + u, 1.0 - u, -1.0) == -(u * u)
+    assert fma(0.0, -1.0, 0.0) == 0.0 and math.copysign(1.0, fma(-0.0, 1.0, -0.0)) == -1.0
+
+
+def test_kernels_reproduce_numpy_products() -> None:
+    # GIVEN a random covariance: the kernels' products equal numpy's (OpenBLAS's) bit for bit
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(6, 6)), rng.normal(size=(6, 6))
+    out = np.empty((6, 6))
+    _matmul(a, b, out)
+    assert out.tobytes() == (a @ b).tobytes()
+    kf = AltitudeFilter()
+    kf.x, kf.P = rng.normal(size=(6, 1)), a @ a.T + np.eye(6)
+    kf.set_dt(0.01, b @ b.T)
+    x, p = kf.x.copy(), kf.P.copy()
+    kf.predict()
+    assert kf.P.tobytes() == (np.dot(kf.F, p).dot(kf.F.T) + kf.Q).tobytes()
+    assert kf.x.item(0) == x.item(0) + x.item(1) * 0.01 + x.item(2) * (0.5 * 0.01 * 0.01)
+
+
+_JIT_SCRIPT = """
+import numpy as np
+from uavctl.estimation import AltitudeEkf
+from uavctl.messages import HeightSample
+rng = np.random.default_rng(4)
+ekf = AltitudeEkf()
+ekf.reset(1.0)
+for k in range(150):
+    t = k * 0.01
+    hs = [HeightSample(t, "baro", 1.0 + 0.3 * rng.normal(), 0.3)]
+    if k % 10 == 0:
+        hs.append(HeightSample(t - 0.11, "rtk", 1.0 + 0.02 * rng.normal(), 0.02))
+    ekf.step(t, 0.05 * rng.normal(), hs)
+print(ekf.state.tobytes().hex(), ekf.covariance.tobytes().hex())
+"""
+
+
+def test_compiled_kernels_equal_interpreted() -> None:
+    # GIVEN alignment, baro and delayed RTK updates: numba's kernels and NUMBA_DISABLE_JIT=1 agree exactly
+    runs = []
+    for disable in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONPATH": str(Path(uavctl.__file__).parents[1])}
+        done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
+        runs.append(done.stdout)
+    assert runs[0] == runs[1]
+
+
+def test_fast_estimate_equals_constructor() -> None:
+    args = (1.0, 2.0, 3.0, 4.0, 0.5, 0.25, "rtk", {"rtk": True})
+    assert altitude_estimate(*args) == AltitudeEstimate(*args)
+    # every field is set (a field added to the message must be added to the fast constructor)
+    assert len(fields(AltitudeEstimate)) == len(args)
+
+
 def test_prediction_is_constant_acceleration_kinematics() -> None:
     kf = AltitudeFilter()
     kf.x = np.array([[2.0], [1.0], [0.5], [0.1], [0.0], [0.2]])
@@ -386,8 +448,6 @@ def test_unobservable_biases_keep_their_variance_bounded() -> None:
     assert p[4, 4] == pytest.approx(CFG.init_vel_bias_std_mps**2)
     # AND the accelerometer bias is learnt (its std well below its prior)
     assert math.sqrt(p[5, 5]) < CFG.init_accel_bias_std_mps2 / 5
-
-
 
 
 def test_config_errors_name_the_field() -> None:

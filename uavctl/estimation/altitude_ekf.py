@@ -45,14 +45,24 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Annotated
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
+from numba import types
+from numba.extending import intrinsic, overload
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.estimation.heights import SOURCE_PRIORITY, UNBIASED_SOURCES, ReferenceConfig, ReferenceSelector
+from uavctl.estimation.heights import (
+    SOURCE_PRIORITY,
+    UNBIASED_SOURCES,
+    ReferenceConfig,
+    ReferenceSelector,
+    altitude_estimate,
+)
+from uavctl.jit import kernel
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 
 Z, VZ, AZ, B1, B2, B3 = range(6)
@@ -68,10 +78,8 @@ _H_BARO = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
 _H_HEIGHT = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
 _H_VZ = np.array([[0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
 _H_AZ = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-# The state indices where each of these rows is 1 (the others are 0), for the exact shortcuts below.
-_UNIT_ROWS = {
-    id(h): tuple(np.flatnonzero(h[0]).tolist()) for h in (_H_ACCEL, _H_BARO, _H_HEIGHT, _H_VZ, _H_AZ)
-}
+# The rows of zeros and ones, whose products the kernels below compute exactly.
+_UNIT_ROWS = frozenset(map(id, (_H_ACCEL, _H_BARO, _H_HEIGHT, _H_VZ, _H_AZ)))
 
 
 class EkfConfig(Strict):
@@ -129,12 +137,148 @@ class EkfConfig(Strict):
     """Which sources count as available for the height reference."""
 
 
+def fma(a: float, b: float, c: float) -> float:
+    """a·b + c rounded once (IEEE fused multiply-add), the operation OpenBLAS's kernels accumulate with.
+
+    Interpreted (NUMBA_DISABLE_JIT=1) it is computed exactly in rationals and rounded; compiled
+    kernels use the hardware instruction (`_fma_jit`).
+    """
+    if a == 0.0 or b == 0.0 or not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
+        return a * b + c  # a zero product is exact, so is this sum (and its sign of zero)
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+@intrinsic
+def _llvm_fma(typingctx, a, b, c):
+    """llvm.fma.f64: one correctly rounded a·b + c."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+    return sig, lambda context, builder, signature, args: builder.fma(*args)
+
+
+@overload(fma)
+def _fma_jit(a, b, c):
+    return lambda a, b, c: _llvm_fma(a, b, c)
+
+
+# The covariance maths below reproduces numpy's products bit for bit. numpy hands a 6x6 matrix product to
+# OpenBLAS's dgemm, whose kernel sums each entry as acc = 0; acc = fma(a[i, k], b[k, j], acc) for k = 0..5
+# (checked against numpy on random matrices); a (1x6)·(6x1) product goes to ddot, which sums the same way.
+# filterpy's general-purpose predict/update allocate about ten small arrays per call and the products cost
+# a BLAS call each; these in-place kernels on filterpy's own x, P, K do the same operations in one call.
+
+
+@kernel
+def _dot(h: np.ndarray, v: np.ndarray) -> float:
+    """h·v of a 1x6 row and a 6x1 column, in ddot's order."""
+    acc = 0.0
+    for k in range(6):
+        acc = fma(h[0, k], v[k, 0], acc)
+    return acc
+
+
+@kernel
+def _matmul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """out = a·b for 6x6 matrices, in dgemm's order."""
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for k in range(6):
+                acc = fma(a[i, k], b[k, j], acc)
+            out[i, j] = acc
+
+
+@kernel
+def _predict(x: np.ndarray, p: np.ndarray, f: np.ndarray, q: np.ndarray, dt: float, fp: np.ndarray) -> None:
+    """Eq. 17 for X and P = F·P·Fᵀ + Q in place (fp: 6x6 scratch).
+
+    X(k+1|k) = X + f(X)Δt + A·f(X)·Δt²/2 with f(X) = A·X = [vz, az, 0, 0, 0, 0] and A·f(X) = [az, 0, ...]:
+    z += vz·Δt + az·Δt²/2, vz += az·Δt, the rest unchanged (adding 0·Δt to them changes nothing: no state
+    is ever −0, sums starting from +0 cannot produce one).
+    """
+    c = 0.5 * dt * dt
+    x[0, 0] = x[0, 0] + x[1, 0] * dt + x[2, 0] * c
+    x[1, 0] = x[1, 0] + x[2, 0] * dt
+    _matmul(f, p, fp)
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for k in range(6):
+                acc = fma(fp[i, k], f[j, k], acc)  # (F·P)·Fᵀ
+            p[i, j] = acc + q[i, j]
+
+
+@kernel
+def _innovation(x: np.ndarray, p: np.ndarray, h: np.ndarray, z: float, r: float) -> tuple[float, float]:
+    """y = z − h·x and S = (h·P)·hᵀ + r for a row h of zeros and ones.
+
+    (h·P)_j is then a sum of selected entries of P, exact or rounded once in any order, so it equals
+    numpy's (gemv) result.
+    """
+    s = 0.0
+    for j in range(6):
+        hp = 0.0
+        for k in range(6):
+            hp = fma(h[0, k], p[k, j], hp)
+        s = fma(hp, h[0, j], s)
+    return z - _dot(h, x), s + r
+
+
+@kernel
+def _scalar_update(
+    x: np.ndarray,
+    p: np.ndarray,
+    h: np.ndarray,
+    pht: np.ndarray,
+    k: np.ndarray,
+    z: float,
+    r: float,
+    unit_row: bool,
+    ikh: np.ndarray,
+    ikhp: np.ndarray,
+) -> tuple[float, float]:
+    """One scalar update in place; returns (y, S). `pht` is P·hᵀ, computed here if h is a row of zeros
+    and ones (its entries are then exact sums of selected entries of P); `ikh`, `ikhp`: 6x6 scratch.
+
+    Eq. 22, 25 and eq. 26 in the Joseph form filterpy uses: S = h·P·hᵀ + r, K = P·hᵀ/S,
+    x += K·(z − h·x), P = (I − K·h)·P·(I − K·h)ᵀ + K·r·Kᵀ.
+    """
+    if unit_row:
+        for i in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc = fma(p[i, j], h[0, j], acc)
+            pht[i, 0] = acc
+    s = _dot(h, pht) + r
+    y = z - _dot(h, x)
+    for i in range(6):
+        k[i, 0] = pht[i, 0] / s
+        x[i, 0] = x[i, 0] + k[i, 0] * y
+    for i in range(6):
+        for j in range(6):
+            ikh[i, j] = (1.0 if i == j else 0.0) - k[i, 0] * h[0, j]
+    _matmul(ikh, p, ikhp)
+    for i in range(6):
+        for j in range(6):
+            acc = 0.0
+            for m in range(6):
+                acc = fma(ikhp[i, m], ikh[j, m], acc)  # ((I − K·h)·P)·(I − K·h)ᵀ
+            p[i, j] = acc + (k[i, 0] * k[j, 0]) * r
+    return y, s
+
+
 class AltitudeFilter(ExtendedKalmanFilter):
-    """filterpy's EKF with the paper's second-order prediction (eq. 17) and a scalar update."""
+    """filterpy's EKF with the paper's second-order prediction (eq. 17) and a scalar update.
+
+    filterpy's object holds x, P, F, Q, K, y and S; `predict` and `update_scalar` replace its
+    general-purpose methods by the kernels above, which update x, P and K in place.
+    """
 
     def __init__(self) -> None:
         super().__init__(dim_x=6, dim_z=1)
         self._dt = -1.0
+        self._fp = np.zeros((6, 6))  # scratch of the kernels
+        self._ikh = np.zeros((6, 6))
+        self._pht = np.zeros((6, 1))
 
     @staticmethod
     def f(x: np.ndarray) -> np.ndarray:
@@ -153,65 +297,25 @@ class AltitudeFilter(ExtendedKalmanFilter):
             self.F = np.eye(6) + _A * dt + (_A @ _A) * (0.5 * dt * dt)
         self.Q = q
 
-    def predict_x(self, u: object = 0) -> None:
-        """Eq. 17: X(k+1|k) = X + f(X)Δt + A·f(X)·Δt²/2.
-
-        With f(X) = A·X = [vz, az, 0, 0, 0, 0] and A·f(X) = [az, 0, ...] (A only shifts entries), written
-        out per element with the same operations numpy would do, so the result is bit-identical.
-        """
-        dt = self._dt
-        c = 0.5 * dt * dt
-        x0, x1, x2, x3, x4, x5 = self.x[:, 0].tolist()
-        self.x = np.array(
-            [
-                [x0 + x1 * dt + x2 * c],
-                [x1 + x2 * dt + 0.0 * c],
-                [x2 + 0.0 * dt + 0.0 * c],
-                [x3 + 0.0 * dt + 0.0 * c],
-                [x4 + 0.0 * dt + 0.0 * c],
-                [x5 + 0.0 * dt + 0.0 * c],
-            ]
-        )
+    def predict(self, u: object = 0) -> None:
+        """Eq. 17 for X, P = F·P·Fᵀ + Q (eq. 20 with Ω = F), in place (no prior copies kept)."""
+        _predict(self.x, self.P, self.F, self.Q, self._dt, self._fp)
 
     def innovation(self, z: float, h: np.ndarray, r: float) -> tuple[float, float]:
         """Innovation y = z − h·x and its variance S = h·P·hᵀ + r, for the gate."""
-        y = z - (h @ self.x).item()
-        s = (h @ self.P @ h.T).item() + r
-        return y, s
+        if id(h) in _UNIT_ROWS:
+            return _innovation(self.x, self.P, h, z, r)
+        return z - (h @ self.x).item(), (h @ self.P @ h.T).item() + r
 
     def update_scalar(self, z: float, h: np.ndarray, r: float) -> None:
-        """filterpy's `update` specialised for one scalar measurement with a linear row `h`.
+        """filterpy's `update` specialised for one scalar measurement with a linear row `h` (1x6).
 
-        Same maths (eq. 22, 25, and eq. 26 in the Joseph form filterpy uses): K = P·hᵀ/S,
-        x += K·(z − h·x), P = (I − K·h)·P·(I − K·h)ᵀ + K·r·Kᵀ. The scalar S needs no matrix
-        inverse, which makes one update about three times cheaper than the general call.
+        Same maths as the general call; the scalar S needs no matrix inverse. For a general row P·hᵀ
+        is numpy's (a gemv, whose summation order the kernel does not reproduce).
         """
-        idx = _UNIT_ROWS.get(id(h))
-        if idx is None:  # a general row
-            pht = self.P @ h.T
-            s = (h @ pht).item() + r
-            k = pht / s
-            y = z - (h @ self.x).item()
-        else:
-            # h has ones at `idx` and zeros elsewhere: P·hᵀ, h·P·hᵀ and h·x are sums of the selected
-            # entries, exactly what the matrix products give (a product with 0 or 1 is exact).
-            p, x = self.P, self.x
-            if len(idx) == 1:
-                (i,) = idx
-                pht = p[:, i : i + 1].copy()
-                s = pht.item(i) + r
-                y = z - x.item(i)
-            else:
-                i, j = idx
-                pht = p[:, i : i + 1] + p[:, j : j + 1]
-                s = (pht.item(i) + pht.item(j)) + r
-                y = z - (x.item(i) + x.item(j))
-            k = pht / s
-        self.x = self.x + k * y
-        # k·h and k·kᵀ have one product per entry: the broadcast products equal the matrix products.
-        ikh = self._I - k * h
-        self.P = ikh @ self.P @ ikh.T + (k * k.T) * r
-        self.y, self.S, self.K = y, s, k
+        unit_row = id(h) in _UNIT_ROWS
+        pht = self._pht if unit_row else self.P @ h.T
+        self.y, self.S = _scalar_update(self.x, self.P, h, pht, self.K, z, r, unit_row, self._ikh, self._fp)
 
 
 @dataclass(slots=True)
@@ -358,9 +462,7 @@ class _AccelCheck:
             fits[src] = fit
         wsum = sum(1.0 / f.a_var for f in fits.values())
         a = sum(f.a / f.a_var for f in fits.values()) / wsum
-        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > _chi2_quantile_999(
-            len(fits) - 1
-        ):
+        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > _chi2_quantile_999(len(fits) - 1):
             return None
         if abs(a) < cfg.accel_check_min_mps2 or a * a < cfg.accel_check_sigma**2 / wsum:
             return None
@@ -417,7 +519,7 @@ class AltitudeEkf:
         self._bad_accel = False
         self._check.reset(z0)
         self._ref.clear()
-        self._est = self._report(0.0, "none")
+        self._est = self._report(0.0, "none", self._healthy())
 
     def estimate(self) -> AltitudeEstimate:
         """The latest estimate (at z0 before the first step)."""
@@ -460,9 +562,7 @@ class AltitudeEkf:
             self._q_dt = dt
         return self._q[b1_observable, bad_accel]
 
-    def step(
-        self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
-    ) -> AltitudeEstimate:
+    def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Predict to t_s, fuse the mean accelerometer reading and each height sample, report."""
         kf = self._kf
         cfg = self.config
@@ -472,7 +572,10 @@ class AltitudeEkf:
             self._align_until = t_s + cfg.align_s if cfg.align_s > 0.0 else None
         elif t_s > self._t:
             dt = t_s - self._t
-            last_unbiased = max(self._last_fused.get(s, -math.inf) for s in UNBIASED_SOURCES)
+            last = self._last_fused
+            last_unbiased = max(
+                last.get("ultrasonic", -math.inf), last.get("rtk", -math.inf), last.get("gnss", -math.inf)
+            )
             b1_observable = t_s - last_unbiased <= cfg.reference.source_timeout_s
             kf.set_dt(dt, self._process_noise(dt, b1_observable, self._bad_accel))
             kf.predict()
@@ -496,13 +599,19 @@ class AltitudeEkf:
         if heights:
             self._check_accel(t_s)
 
-        self._est = self._report(t_s, self._ref.active(t_s, self._healthy()))
+        health = self._healthy()
+        self._est = self._report(t_s, self._ref.active(t_s, health), health)
         return self._est
 
     def _healthy(self) -> dict[str, bool]:
-        out = {s: h.healthy for s, h in self._health.items()}
-        out["accel"] = not self._bad_accel
-        return out
+        hs = self._health
+        return {
+            "ultrasonic": hs["ultrasonic"].healthy,
+            "rtk": hs["rtk"].healthy,
+            "baro": hs["baro"].healthy,
+            "gnss": hs["gnss"].healthy,
+            "accel": not self._bad_accel,
+        }
 
     def _check_accel(self, t_s: float) -> None:
         """Flag the accelerometer bad on a common quadratic divergence of the unbiased references.
@@ -529,17 +638,10 @@ class AltitudeEkf:
         self._bad_accel_until = t_s + self.config.bad_accel_hold_s
         self._bad_accel = True
 
-    def _report(self, t_s: float, source: HeightSource) -> AltitudeEstimate:
+    def _report(self, t_s: float, source: HeightSource, health: dict[str, bool]) -> AltitudeEstimate:
         x, p = self._kf.x, self._kf.P
-        return AltitudeEstimate(
-            t_s=t_s,
-            z_m=x[Z, 0],
-            vz_mps=x[VZ, 0],
-            az_mps2=x[AZ, 0],
-            z_std_m=math.sqrt(p[Z, Z]),
-            vz_std_mps=math.sqrt(p[VZ, VZ]),
-            source=source,
-            health=self._healthy(),
+        return altitude_estimate(
+            t_s, x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ)), source, health
         )
 
     def _fuse(self, sample: HeightSample, t_s: float) -> None:

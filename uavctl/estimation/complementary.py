@@ -15,7 +15,7 @@ from typing import Annotated
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector
+from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector, altitude_estimate
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 
 _ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
@@ -66,15 +66,16 @@ class ComplementaryFilter:
         """The latest estimate (at z0 before the first step)."""
         return self._est
 
-    def step(
-        self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
-    ) -> AltitudeEstimate:
+    def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Integrate the acceleration to t_s, then correct with the active source's latest height."""
         source, new_ref = self._ref.newest_of_active(t_s, heights)
 
         if self._t is None:
             self._align_until = t_s + self.config.align_s if self.config.align_s > 0.0 else None
-        dt = 0.0 if self._t is None else max(t_s - self._t, 0.0)
+            dt = 0.0
+        else:
+            dt = t_s - self._t
+            dt = 0.0 if dt < 0.0 else dt  # max(dt, 0.0), NaN and -0.0 included
         self._t = t_s
         acc = accel_up_mps2 if accel_up_mps2 is not None else 0.0
 
@@ -85,29 +86,24 @@ class ComplementaryFilter:
             self._end_alignment()
 
         # AP_InertialNav::update: velocity increase from the corrected acceleration, then the
-        # trapezoidal height step.
-        dv = (acc + self._acc_corr) * dt if accel_up_mps2 is not None else self._acc_corr * dt
-        self._pos_base += (self._vel + 0.5 * dv) * dt
-        self._vel += dv
+        # trapezoidal height step (on locals: this runs at the estimator rate).
+        acc_corr, vel, pos_corr = self._acc_corr, self._vel, self._pos_corr
+        dv = (acc + acc_corr) * dt if accel_up_mps2 is not None else acc_corr * dt
+        pos_base = self._pos_base + (vel + 0.5 * dv) * dt
+        vel += dv
         # The height error is refreshed when the reference delivers and held in between (as the
         # original holds the baro error between baro samples); it is zero with no reference.
         if source == "none":
             self._err = 0.0
         elif new_ref is not None:
-            self._err = new_ref.z_m - (self._pos_base + self._pos_corr)
+            self._err = new_ref.z_m - (pos_base + pos_corr)
         e = self._err
-        self._acc_corr += e * self._k3 * dt
-        self._vel += e * self._k2 * dt
-        self._pos_corr += e * self._k1 * dt
-        self._est = AltitudeEstimate(
-            t_s=t_s,
-            z_m=self._pos_base + self._pos_corr,
-            vz_mps=self._vel,
-            az_mps2=acc + self._acc_corr,
-            z_std_m=math.nan,
-            vz_std_mps=math.nan,
-            source=source,
-            health=dict(_ALL_HEALTHY),
+        acc_corr += e * self._k3 * dt
+        vel += e * self._k2 * dt
+        pos_corr += e * self._k1 * dt
+        self._acc_corr, self._vel, self._pos_corr, self._pos_base = acc_corr, vel, pos_corr, pos_base
+        self._est = altitude_estimate(
+            t_s, pos_base + pos_corr, vel, acc + acc_corr, math.nan, math.nan, source, dict(_ALL_HEALTHY)
         )
         return self._est
 
@@ -123,7 +119,7 @@ class ComplementaryFilter:
             self._align_z[0] += new_ref.z_m
             self._align_z[1] += 1
         z = self._align_z[0] / self._align_z[1] if self._align_z[1] else self._pos_base
-        return AltitudeEstimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
+        return altitude_estimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
 
     def _end_alignment(self) -> None:
         """Start the filter from the alignment averages: bias-corrected accelerometer, mean height."""

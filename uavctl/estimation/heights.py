@@ -16,13 +16,51 @@ import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.messages import BaroSample, GnssSample, HeightSample, HeightSource, RangeSample
+from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, HeightSource, RangeSample
 
 SOURCE_PRIORITY: tuple[HeightSource, ...] = ("ultrasonic", "rtk", "baro", "gnss")
 """Height reference priority, first wins."""
 
 UNBIASED_SOURCES: frozenset[str] = frozenset({"ultrasonic", "rtk", "gnss"})
 """Sources that measure z itself; the barometer measures z plus a bias."""
+
+_new = object.__new__
+_set_t = AltitudeEstimate.t_s.__set__
+_set_z = AltitudeEstimate.z_m.__set__
+_set_vz = AltitudeEstimate.vz_mps.__set__
+_set_az = AltitudeEstimate.az_mps2.__set__
+_set_z_std = AltitudeEstimate.z_std_m.__set__
+_set_vz_std = AltitudeEstimate.vz_std_mps.__set__
+_set_source = AltitudeEstimate.source.__set__
+_set_health = AltitudeEstimate.health.__set__
+
+
+def altitude_estimate(
+    t_s: float,
+    z_m: float,
+    vz_mps: float,
+    az_mps2: float,
+    z_std_m: float,
+    vz_std_mps: float,
+    source: HeightSource,
+    health: dict[str, bool],
+) -> AltitudeEstimate:
+    """`AltitudeEstimate(...)` in half the time, for the three estimators that build one per step.
+
+    A frozen dataclass's `__init__` assigns every field through `object.__setattr__` (0.9 us for
+    these eight); setting the slots through their descriptors makes the same object in 0.45 us.
+    """
+    est = _new(AltitudeEstimate)
+    _set_t(est, t_s)
+    _set_z(est, z_m)
+    _set_vz(est, vz_mps)
+    _set_az(est, az_mps2)
+    _set_z_std(est, z_std_m)
+    _set_vz_std(est, vz_std_mps)
+    _set_source(est, source)
+    _set_health(est, health)
+    return est
+
 
 BARO_SIGMA_M = 0.3  # m, MS5611 1-sigma (DESIGN section 5; the real log shows 0.27-0.33 m)
 RANGE_NOISE_FLOOR_M = 0.01  # m, HC-SR04 1-sigma at zero range (DESIGN section 5)
@@ -98,7 +136,9 @@ class ReferenceSelector:
     """Remembers when each source last delivered and picks the active reference by priority."""
 
     def __init__(self, config: ReferenceConfig | None = None) -> None:
-        self._cfg = config or ReferenceConfig()
+        cfg = config or ReferenceConfig()
+        self._timeout = cfg.source_timeout_s  # the config is frozen: read once
+        self._us_max = cfg.ultrasonic_max_height_m
         self._last_t: dict[str, float] = {}
         self._last_z: dict[str, float] = {}
 
@@ -115,22 +155,36 @@ class ReferenceSelector:
     def available(self, source: str, t_s: float) -> bool:
         """True if `source` delivered within the timeout (and, for the ultrasonic, reads low enough)."""
         last = self._last_t.get(source)
-        if last is None or t_s - last > self._cfg.source_timeout_s:
+        if last is None or t_s - last > self._timeout:
             return False
-        return source != "ultrasonic" or self._last_z[source] <= self._cfg.ultrasonic_max_height_m
+        return source != "ultrasonic" or self._last_z[source] <= self._us_max
 
-    def newest_of_active(
-        self, t_s: float, heights: Sequence[HeightSample]
-    ) -> tuple[HeightSource, HeightSample | None]:
+    def newest_of_active(self, t_s: float, heights: Sequence[HeightSample]) -> tuple[HeightSource, HeightSample | None]:
         """Note `heights`, then return the active source and its newest sample among them (if any)."""
+        if not heights:
+            return self.active(t_s), None
+        last_t, last_z = self._last_t, self._last_z
         for sample in heights:
-            self.note(sample)
+            last_t[sample.source] = sample.t_s
+            last_z[sample.source] = sample.z_m
         source = self.active(t_s)
-        return source, next((s for s in reversed(heights) if s.source == source), None)
+        for sample in reversed(heights):
+            if sample.source == source:
+                return source, sample
+        return source, None
 
     def active(self, t_s: float, healthy: dict[str, bool] | None = None) -> HeightSource:
-        """The highest-priority available (and healthy, if `healthy` is given) source, or "none"."""
+        """The highest-priority available (and healthy, if `healthy` is given) source, or "none".
+
+        `available` written out for each source (this runs at the estimator rate, three times).
+        """
+        last_t, timeout = self._last_t, self._timeout
         for source in SOURCE_PRIORITY:
-            if self.available(source, t_s) and (healthy is None or healthy[source]):
+            last = last_t.get(source)
+            if last is None or t_s - last > timeout:
+                continue
+            if source == "ultrasonic" and not self._last_z[source] <= self._us_max:
+                continue
+            if healthy is None or healthy[source]:
                 return source
         return "none"

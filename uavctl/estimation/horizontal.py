@@ -19,6 +19,13 @@ from pydantic import Field
 from uavctl.config import Strict
 from uavctl.messages import GnssSample, HorizontalEstimate
 
+_new = object.__new__
+_empty = np.empty
+_set_t = HorizontalEstimate.t_s.__set__
+_set_pos = HorizontalEstimate.pos_xy_m.__set__
+_set_vel = HorizontalEstimate.vel_xy_mps.__set__
+_set_std = HorizontalEstimate.pos_std_m.__set__
+
 
 class HorizontalConfig(Strict):
     """Horizontal filter parameters."""
@@ -48,9 +55,7 @@ class HorizontalEstimator:
         self._gate2 = self.config.gate_sigma**2
         self.reset(pos_xy0)
 
-    def reset(
-        self, pos_xy: tuple[float, float] | np.ndarray, vel_xy: tuple[float, float] = (0.0, 0.0)
-    ) -> None:
+    def reset(self, pos_xy: tuple[float, float] | np.ndarray, vel_xy: tuple[float, float] = (0.0, 0.0)) -> None:
         """Start again at pos_xy (m) with velocity vel_xy (m/s)."""
         cfg = self.config
         px, py = (float(c) for c in pos_xy)
@@ -66,23 +71,40 @@ class HorizontalEstimator:
         return self._est
 
     def _report(self, t_s: float) -> HorizontalEstimate:
+        """The estimate, built through the slots (a frozen dataclass's `__init__` costs twice as much)."""
         sx, sy = self._ax, self._ay
-        return HorizontalEstimate(
-            t_s=t_s,
-            pos_xy_m=np.array((sx[0], sy[0])),
-            vel_xy_mps=np.array((sx[1], sy[1])),
-            pos_std_m=math.sqrt(max(sx[2], sy[2])),
-        )
+        pos, vel = _empty(2), _empty(2)  # filled item by item: cheaper than np.array((a, b))
+        pos[0], pos[1], vel[0], vel[1] = sx[0], sy[0], sx[1], sy[1]
+        est = _new(HorizontalEstimate)
+        _set_t(est, t_s)
+        _set_pos(est, pos)
+        _set_vel(est, vel)
+        _set_std(est, math.sqrt(max(sx[2], sy[2])))
+        return est
 
-    def _predict(self, s: list[float], a: float, dt: float) -> None:
-        p, v, ppp, ppv, pvv = s
+    def _predict(self, dt: float, ax: float, ay: float) -> None:
+        """Both axes over dt: p += v·dt + a·dt²/2, v += a·dt, P = F·P·Fᵀ + Q with F = [[1, dt], [0, 1]]."""
         q = self._q
-        s[0] = p + v * dt + 0.5 * a * dt * dt
-        s[1] = v + a * dt
-        # F P Fᵀ + Q with F = [[1, dt], [0, 1]].
-        s[2] = ppp + 2.0 * dt * ppv + dt * dt * pvv + q * dt**3 / 3.0
-        s[3] = ppv + dt * pvv + q * dt * dt / 2.0
-        s[4] = pvv + q * dt
+        # The noise and dt terms the axes share, each computed once (the same operations as per axis).
+        q_pp, q_pv, q_vv = q * dt**3 / 3.0, q * dt * dt / 2.0, q * dt
+        two_dt, dt2 = 2.0 * dt, dt * dt
+        sx, sy = self._ax, self._ay
+        p, v, ppp, ppv, pvv = sx
+        sx[:] = (
+            p + v * dt + 0.5 * ax * dt * dt,
+            v + ax * dt,
+            ppp + two_dt * ppv + dt2 * pvv + q_pp,
+            ppv + dt * pvv + q_pv,
+            pvv + q_vv,
+        )
+        p, v, ppp, ppv, pvv = sy
+        sy[:] = (
+            p + v * dt + 0.5 * ay * dt * dt,
+            v + ay * dt,
+            ppp + two_dt * ppv + dt2 * pvv + q_pp,
+            ppv + dt * pvv + q_pv,
+            pvv + q_vv,
+        )
 
     @staticmethod
     def _innovation(s: list[float], z: float, r: float, d: float) -> tuple[float, float]:
@@ -108,8 +130,7 @@ class HorizontalEstimator:
         if self._t is not None and t_s > self._t:
             dt = t_s - self._t
             axw, ayw = (0.0, 0.0) if accel_xy_w is None else accel_xy_w.tolist()[:2]
-            self._predict(sx, axw, dt)
-            self._predict(sy, ayw, dt)
+            self._predict(dt, axw, ayw)
         self._t = t_s
         if gnss is not None and gnss.fix != "none":
             r = gnss.sigma_h_m**2

@@ -11,7 +11,7 @@ import math
 from collections.abc import Sequence
 
 from uavctl.config import Strict
-from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector
+from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector, altitude_estimate
 from uavctl.messages import AltitudeEstimate, HeightSample
 
 _ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
@@ -50,9 +50,7 @@ class RawHeight:
         """The latest estimate (at z0 before the first step)."""
         return self._est
 
-    def step(
-        self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]
-    ) -> AltitudeEstimate:
+    def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Take the newest sample of the active source; hold the last values when none arrived."""
         source, new = self._ref.newest_of_active(t_s, heights)
         if new is not None:
@@ -64,7 +62,7 @@ class RawHeight:
             self._z, self._z_std, self._last = new.z_m, new.sigma_m, new
         if accel_up_mps2 is not None:
             self._az = accel_up_mps2
-        self._est = AltitudeEstimate(
+        self._est = altitude_estimate(
             t_s, self._z, self._vz, self._az, self._z_std, self._vz_std, source, dict(_ALL_HEALTHY)
         )
         return self._est
