@@ -20,6 +20,7 @@ from uavctl.control.adrc import (
     han_eso_betas,
 )
 from uavctl.control.gains import AdrcAxisGains, LinearAdrcAxisGains
+from uavctl.rotations import wrap_pi
 
 finite = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
 
@@ -172,8 +173,8 @@ def test_observer_is_told_what_was_really_applied():
         told.update(0.1, 0.0)
         told.applied(0.0)
         untold.update(0.1, 0.0)
-    assert abs(told.eso.z3) < 1e-9
-    assert abs(untold.eso.z3) > 1.0
+    assert abs(told.z[2]) < 1e-9
+    assert abs(untold.z[2]) > 1.0
 
 
 def test_yaw_axis_turns_the_short_way_across_pi():
@@ -203,47 +204,74 @@ def test_han_adrc_saturation_is_not_taken_for_a_disturbance():
         saturated += abs(u) == u_max
         y += ydot * h + 0.5 * b0 * u * h * h
         ydot += b0 * u * h
-        assert abs(axis.eso.z3) < 0.05 * b0 * u_max
+        assert abs(axis.z[2]) < 0.05 * b0 * u_max
     assert saturated > 300
 
 
 def test_han_eso_gains_are_used_when_none_are_given():
     h = 0.002
     axis = AdrcAxis(AdrcAxisGains(beta01=None, beta02=None, beta03=None), h, 40.0, 1.0, 10.0)
-    assert (axis.eso.beta01, axis.eso.beta02, axis.eso.beta03) == pytest.approx(
-        (1 / h, 1 / (1.6 * h**1.5), 1 / (8.6 * h**2.2))
-    )
+    assert (axis.beta01, axis.beta02, axis.beta03) == pytest.approx((1 / h, 1 / (1.6 * h**1.5), 1 / (8.6 * h**2.2)))
 
 
-def _reference_update(axis, setpoint: float, y: float) -> float:
-    """AdrcAxis / LinearAdrcAxis.update composed from the building blocks they write out inline."""
-    y, u_eso = axis._eso_input(y)
-    z1, z2, z3 = axis.eso.update(y, u_eso)
-    sp = axis._limit_setpoint(setpoint)
-    if isinstance(axis, AdrcAxis):
-        v1, v2 = axis.td.update(sp)
-        u0 = axis.k1 * fal(v1 - z1, axis.alpha1, axis.delta) + axis.k2 * fal(v2 - z2, axis.alpha2, axis.delta)
-        u = (u0 - z3) / axis.b0
-    else:
-        u = (axis.kp * (sp - z1) - axis.kd * z2 - z3) / axis.b0
-    axis.u = min(max(u, -axis.u_max), axis.u_max)
-    return axis.u
+class ReferenceAxis:
+    """AdrcAxis / LinearAdrcAxis composed from the building blocks their kernels write out inline (the
+    TD, the ESOs, fal, wrap_pi), with the start, unwrap, actuator lag and setpoint limit in plain Python."""
+
+    def __init__(self, gains, h, b0, u_max, rate_limit, actuator_tau, wrap):
+        self.gains, self.b0, self.u_max, self.wrap = gains, b0, u_max, wrap
+        self.step_max = rate_limit * h
+        self.lag_keep = math.exp(-h / actuator_tau)
+        self.lag_mean = actuator_tau / h * (1.0 - self.lag_keep)
+        if isinstance(gains, AdrcAxisGains):
+            self.eso = NonlinearEso(gains.beta01, gains.beta02, gains.beta03, b0, gains.eso_delta, h)
+            self.td = TrackingDifferentiator(gains.r0, h, h)
+        else:
+            self.eso, self.td = LinearEso(gains.omega_o, b0, h), None
+        self.started = False
+        self.sp = self.u = self.u_act = 0.0
+
+    def update(self, setpoint: float, y: float) -> float:
+        eso, td, g = self.eso, self.td, self.gains
+        if not self.started:
+            self.started, self.sp = True, y
+            eso.reset(y)
+            if td is not None:
+                td.reset(y)
+        if self.wrap:
+            y = eso.z1 + wrap_pi(y - eso.z1)
+            if eso.z1 > math.pi or eso.z1 <= -math.pi:
+                shift = eso.z1 - wrap_pi(eso.z1)
+                eso.z1 -= shift
+                self.sp -= shift
+                y -= shift
+                if td is not None:
+                    td.v1 -= shift
+        u, du = self.u, self.u_act - self.u
+        self.u_act = u + du * self.lag_keep
+        z1, z2, z3 = eso.update(y, u + du * self.lag_mean)
+        d = wrap_pi(setpoint - self.sp) if self.wrap else setpoint - self.sp
+        self.sp += min(max(d, -self.step_max), self.step_max)
+        if td is not None:
+            v1, v2 = td.update(self.sp)
+            u = (g.k1 * fal(v1 - z1, g.alpha1, g.delta) + g.k2 * fal(v2 - z2, g.alpha2, g.delta) - z3) / self.b0
+        else:
+            u = (g.omega_c**2 * (self.sp - z1) - 2.0 * g.omega_c * z2 - z3) / self.b0
+        self.u = min(max(u, -self.u_max), self.u_max)
+        return self.u
 
 
 @pytest.mark.parametrize("wrap", [False, True])
 @pytest.mark.parametrize("kind", ["adrc", "ladrc"])
-def test_inlined_axis_update_is_bit_identical_to_its_building_blocks(kind, wrap):
+def test_axis_kernel_is_bit_identical_to_its_building_blocks(kind, wrap):
     """Steps, noise and saturation drive fal and fhan through both branches; every output and state
     must agree to the last bit."""
     h, b0 = 0.002, 40.0
-
-    def make():
-        if kind == "adrc":
-            # r0 high enough for the TD to settle between steps (fhan's |y| < d branch)
-            return AdrcAxis(AdrcAxisGains(r0=100.0), h, b0, 0.3, 6.0, actuator_tau=0.02, wrap=wrap)
-        return LinearAdrcAxis(LinearAdrcAxisGains(), h, b0, 0.3, 6.0, actuator_tau=0.02, wrap=wrap)
-
-    fast, ref = make(), make()
+    # r0 high enough for the TD to settle between steps (fhan's |y| < d branch)
+    gains = AdrcAxisGains(r0=100.0) if kind == "adrc" else LinearAdrcAxisGains()
+    args = (gains, h, b0, 0.3, 6.0, 0.02, wrap)
+    fast = (AdrcAxis if kind == "adrc" else LinearAdrcAxis)(*args)
+    ref = ReferenceAxis(*args)
     rng = np.random.default_rng(7)
     y = ydot = 0.0
     setpoint = 0.0
@@ -253,13 +281,12 @@ def test_inlined_axis_update_is_bit_identical_to_its_building_blocks(kind, wrap)
         meas = math.remainder(y, 2 * math.pi) if wrap else y
         meas += float(rng.normal(0.0, 0.01))
         u = fast.update(setpoint, meas)
-        assert u == _reference_update(ref, setpoint, meas)
+        assert u == ref.update(setpoint, meas)
         if k % 7 == 0:  # the mixer delivered less
             fast.applied(0.5 * u)
-            ref.applied(0.5 * u)
+            ref.u = 0.5 * u
         ydot += b0 * fast.u * h + float(rng.normal(0.0, 0.05))
         y += ydot * h
-        states = [(a.eso.z1, a.eso.z2, a.eso.z3, a.sp, a.u_act) for a in (fast, ref)]
+        assert (*fast.z, fast.sp, fast.u_act) == (ref.eso.z1, ref.eso.z2, ref.eso.z3, ref.sp, ref.u_act)
         if kind == "adrc":
-            states = [(*s, a.td.v1, a.td.v2) for s, a in zip(states, (fast, ref), strict=True)]
-        assert states[0] == states[1]
+            assert fast.v == (ref.td.v1, ref.td.v2)

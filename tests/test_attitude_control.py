@@ -18,8 +18,9 @@ from uavctl.control.gains import (
     PositionGains,
     load_tuned_gains,
 )
+from uavctl.control.pid import Pid
 from uavctl.messages import AttitudeEstimate
-from uavctl.rotations import euler_to_quat, quat_to_euler
+from uavctl.rotations import euler_to_quat, quat_to_euler, wrap_pi
 
 INERTIA = np.array([0.025, 0.025, 0.045])
 DT_CTRL = 0.002
@@ -134,7 +135,7 @@ def test_per_axis_adrc_gains_replace_the_shared_ones():
     assert g.for_axis(0) is g.axis
     assert g.for_axis(2) is yaw
     ctrl = make_attitude_controller("adrc", g, DT_CTRL, INERTIA)
-    assert ctrl.axes[2].td.r0 == 0.5
+    assert ctrl.axes[2].r0 == 0.5
     assert ctrl.axes[0].b0 == pytest.approx(1.0 / INERTIA[0])
 
 
@@ -168,3 +169,66 @@ def test_attitude_controllers_never_return_nan_and_respect_the_torque_limits(kin
         assert tau.shape == (3,)
         assert np.all(np.isfinite(tau))
         assert np.all(np.abs(tau) <= limits + 1e-12)
+
+
+def test_pid_attitude_kernel_is_bit_identical_to_three_pids():
+    """The cascade kernel writes Pid.update out; compared with Pid objects fed the same rate setpoints."""
+    gains, dt = PidAttitudeGains(), DT_CTRL
+    ctrl = PidAttitude(gains, dt, INERTIA)
+    limits = (gains.torque_max_rp_nm, gains.torque_max_rp_nm, gains.torque_max_yaw_nm)
+    rate_gains = (gains.rate_rp, gains.rate_rp, gains.rate_yaw)
+    pids = [Pid.from_gains(g, dt, -t / i, t / i) for g, t, i in zip(rate_gains, limits, INERTIA.tolist(), strict=True)]
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        euler, omega = rng.uniform(-1.0, 1.0, 3) * [0.5, 0.5, math.pi], rng.normal(0.0, 2.0, 3)
+        sp = rng.uniform(-1.0, 1.0, 3) * [0.5, 0.5, math.pi]
+        tau = ctrl.update(sp, AttitudeEstimate(k * dt, np.array([1.0, 0, 0, 0]), euler, omega, 0.0, "ahrs"))
+        (s0, s1, s2), (roll, pitch, yaw) = sp.tolist(), euler.tolist()
+        dr, dp = gains.angle_p_rp * (s0 - roll), gains.angle_p_rp * (s1 - pitch)
+        dy = gains.angle_p_yaw * wrap_pi(s2 - yaw)
+        sr, cr, sp_, cp = math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch)
+        m, my = gains.rate_limit_rp_rps, gains.rate_limit_yaw_rps
+        rates = (
+            min(max(dr - sp_ * dy, -m), m),
+            min(max(cr * dp + sr * cp * dy, -m), m),
+            min(max(-sr * dp + cr * cp * dy, -my), my),
+        )
+        ref = [i * pid.update(r, w) for i, pid, r, w in zip(INERTIA.tolist(), pids, rates, omega.tolist(), strict=True)]
+        assert tau.tolist() == ref
+
+
+_KERNEL_RUN = """
+import numpy as np
+from uavctl.control.attitude import make_attitude_controller
+from uavctl.control.gains import load_tuned_gains
+from uavctl.control.mixer import Mixer
+from uavctl.messages import AttitudeEstimate
+from uavctl.plant import Plant
+rng, g, mixer, out = np.random.default_rng(5), load_tuned_gains(), Mixer.from_plant(Plant()), []
+for kind in ("adrc", "ladrc", "pid"):
+    ctrl = make_attitude_controller(kind, g[kind], 0.002, np.array([0.025, 0.025, 0.045]))
+    for k in range(300):
+        euler, omega = rng.normal(0.0, 0.3, 3), rng.normal(0.0, 2.0, 3)
+        att = AttitudeEstimate(0.0, np.array([1.0, 0, 0, 0]), euler, omega, 0.0, "ahrs")
+        tau = ctrl.update(np.array([0.2, -0.1, 3.1 * (k % 2)]), att)
+        thrusts, applied = mixer.mix_with_applied(float(rng.uniform(0.0, 35.0)), tau)
+        if kind != "pid":
+            ctrl.applied(applied)
+        out += [tau.tobytes().hex(), thrusts.tobytes().hex(), applied.tobytes().hex()]
+print(hash(tuple(out)), len(out))
+"""
+
+
+def test_kernels_compiled_and_interpreted_agree():
+    """The attitude controllers and the mixer give the same bits with NUMBA_DISABLE_JIT=1."""
+    import os
+    import subprocess
+    import sys
+
+    def run(disable: str) -> str:
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONHASHSEED": "0"}
+        return subprocess.run(
+            [sys.executable, "-c", _KERNEL_RUN], env=env, capture_output=True, text=True, check=True
+        ).stdout
+
+    assert run("0") == run("1")

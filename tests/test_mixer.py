@@ -91,3 +91,13 @@ def test_x_model_allocation_comes_from_its_sites():
     assert m.B[1] == pytest.approx([-a, a, a, -a], abs=1e-6)  # roll: y of each rotor
     assert m.B[2] == pytest.approx([-a, a, -a, a], abs=1e-6)  # pitch: -x of each rotor
     assert m.B[3] == pytest.approx([-0.016, -0.016, 0.016, 0.016])
+
+
+@given(st.floats(-5.0, 40.0), st.floats(-3.0, 3.0), st.floats(-3.0, 3.0), st.floats(-0.3, 0.3))
+def test_mix_with_applied_is_mix_and_unmix_in_one_call(collective, tx, ty, tz):
+    m = Mixer(*_plus())
+    torque = np.array([tx, ty, tz])
+    thrusts, applied = m.mix_with_applied(collective, torque)
+    assert thrusts.tobytes() == m.mix(collective, torque).tobytes()
+    assert applied.tobytes() == m.unmix(thrusts)[1:].tobytes()
+    assert m.unmix(thrusts) == pytest.approx(m.B @ thrusts, rel=1e-14, abs=1e-14)

@@ -6,7 +6,8 @@ observer (ESO) estimates as z3 and the control law cancels. The TD is an explici
 the control period h from the old values; the ESOs predict over the step, then correct with the new
 measurement (see NonlinearEso).
 
-Scalar `math` only: an axis runs at 500 Hz and three axes must stay within a few microseconds.
+fhan, fal, fsg and the TD and ESO classes are the scalar reference (plain `math`); the controllers run
+the same expressions written out in numba kernels (uavctl.jit), one call for the three axes per tick.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ import math
 import numpy as np
 
 from uavctl.control.gains import AdrcAxisGains, AdrcGains, LinearAdrcAxisGains, LinearAdrcGains
+from uavctl.jit import kernel
 from uavctl.messages import AttitudeEstimate
-from uavctl.rotations import wrap_pi
 
 
 def _sign(x: float) -> float:
@@ -187,6 +188,162 @@ def eso_betas_for_bandwidth(omega_o: float, delta: float) -> tuple[float, float,
     return 3.0 * omega_o, 3.0 * omega_o**2 * delta**0.5, omega_o**3 * delta**0.75
 
 
+# One axis lives in two float64 rows the kernels below work on: its constants (`params`) and its
+# state (`state`, updated in place). Columns of `params`, shared by both kinds of axis:
+H, B0, U_MAX, STEP_MAX, WRAP, LAG_KEEP, LAG_MEAN = range(7)
+# ... then Han's ADRC (TD, nonlinear ESO with its fal exponents and linear-zone divisors δ^(1 − α), NLSEF):
+R0, H0, BETA01, BETA02, BETA03, ESO_DELTA, ESO_ALPHA1, ESO_ALPHA2, ESO_DIV1, ESO_DIV2 = range(7, 17)
+K1, K2, ALPHA1, ALPHA2, DELTA, DIV1, DIV2 = range(17, 24)
+N_ADRC_PARAMS = 24
+# ... or Gao's linear ADRC (linear ESO gains, PD gains):
+BETA1, BETA2, BETA3, KP, KD = range(7, 12)
+N_LADRC_PARAMS = 12
+# Columns of `state`: started flag, rate-limited setpoint (rad), last limited command and the modelled
+# torque acting now (N·m), the ESO's z1..z3 and the TD's v1, v2 (unused by the linear ADRC).
+STARTED, SP, U, U_ACT, Z1, Z2, Z3, V1, V2 = range(9)
+N_STATE = 9
+
+
+@kernel
+def _wrap_pi(angle: float) -> float:
+    """uavctl.rotations.wrap_pi, the same expressions (np.fmod: numba has no math.fmod; both are C's exact
+    fmod). A copy because kernels call only kernels of their own file: numba's on-disk cache does not
+    notice when another file changes."""
+    a = np.fmod(angle + math.pi, 2.0 * math.pi)
+    if a <= 0.0:
+        a += 2.0 * math.pi
+    return a - math.pi
+
+
+@kernel
+def _eso_input(p: np.ndarray, s: np.ndarray, y: float) -> tuple[float, float]:
+    """Start on the first call, unwrap y on a wrapped axis and step the actuator lag; returns the
+    measurement and the input for this step's ESO update (see _AxisBase)."""
+    if s[STARTED] == 0.0:
+        s[STARTED] = 1.0
+        s[SP] = y
+        s[Z1], s[Z2], s[Z3] = y, 0.0, 0.0
+        s[V1], s[V2] = y, 0.0
+    if p[WRAP] != 0.0:
+        z1 = s[Z1]
+        y = z1 + _wrap_pi(y - z1)
+        if z1 > math.pi or z1 <= -math.pi:
+            shift = z1 - _wrap_pi(z1)
+            s[Z1] = z1 - shift
+            s[SP] -= shift
+            y -= shift
+            s[V1] -= shift
+    u, du = s[U], s[U_ACT] - s[U]
+    s[U_ACT] = u + du * p[LAG_KEEP]
+    return y, u + du * p[LAG_MEAN]
+
+
+@kernel
+def _limit_setpoint(p: np.ndarray, s: np.ndarray, sp: float) -> float:
+    """Move the internal setpoint towards sp by at most rate_limit·h (the short way on a wrapped axis)."""
+    d = sp - s[SP]
+    if p[WRAP] != 0.0:
+        d = _wrap_pi(d)
+    m = p[STEP_MAX]
+    s[SP] += m if d > m else (-m if d < -m else d)
+    return s[SP]
+
+
+@kernel
+def _adrc_axis(p: np.ndarray, s: np.ndarray, setpoint: float, y: float) -> float:
+    """One control step of Han's ADRC axis: setpoint and measured angle (rad) -> torque (N·m), limited.
+
+    NonlinearEso.update, TrackingDifferentiator.update, fhan and fal are written out here, each line
+    the reference's expression in the same order, so the result is bit-identical (tests/test_adrc.py
+    checks it). The ESO's fal exponents 0.5 and 0.25 are read from `p`: as compile-time constants
+    LLVM would turn x**0.5 into sqrt(x), which does not always round like libm's pow.
+    """
+    y, u_eso = _eso_input(p, s, y)
+    h = p[H]
+    # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
+    acc = s[Z3] + p[B0] * u_eso
+    z1 = s[Z1] + h * (s[Z2] + 0.5 * h * acc)
+    z2 = s[Z2] + h * acc
+    e = z1 - y
+    ae = abs(e)
+    if ae > p[ESO_DELTA]:  # fal(e, 0.5, δ) and fal(e, 0.25, δ), eq. 15: |e|^α·sign(e) outside δ
+        fal05, fal025 = math.copysign(ae ** p[ESO_ALPHA1], e), math.copysign(ae ** p[ESO_ALPHA2], e)
+    else:  # and e / δ^(1−α) inside
+        fal05, fal025 = e / p[ESO_DIV1], e / p[ESO_DIV2]
+    s[Z1] = z1 = z1 - h * p[BETA01] * e
+    s[Z2] = z2 = z2 - h * p[BETA02] * fal05
+    s[Z3] = z3 = s[Z3] - h * p[BETA03] * fal025
+    # TD (eq. 13): v1 += h·v2, v2 += h·fhan(v1 − sp, v2, r0, h0), both from the old values,
+    # with fhan (eq. 14) in the closed form of fhan() above.
+    sp = _limit_setpoint(p, s, setpoint)
+    v1, v2 = s[V1], s[V2]
+    r, h0 = p[R0], p[H0]
+    dr = r * h0 * h0
+    a0 = h0 * v2
+    yr = v1 - sp + a0
+    ay = abs(yr)
+    if ay < dr:
+        a = a0 + yr
+    else:
+        a2 = a0 + math.copysign((math.sqrt(dr * (dr + 8.0 * ay)) - dr) * 0.5, yr)
+        a = a2 if ay > dr else 0.5 * (a0 + yr + a2)
+    fh = -r * a / dr if abs(a) <= dr else -math.copysign(r, a)
+    s[V1] = v1 = v1 + h * v2
+    s[V2] = v2 = v2 + h * fh
+    # NLSEF (eq. 13): u0 = k1·fal(e1, α1, δ) + k2·fal(e2, α2, δ), u = (u0 − z3)/b0.
+    e1, e2, d = v1 - z1, v2 - z2, p[DELTA]
+    fal1 = math.copysign(abs(e1) ** p[ALPHA1], e1) if abs(e1) > d else e1 / p[DIV1]
+    fal2 = math.copysign(abs(e2) ** p[ALPHA2], e2) if abs(e2) > d else e2 / p[DIV2]
+    u = (p[K1] * fal1 + p[K2] * fal2 - z3) / p[B0]
+    m = p[U_MAX]
+    s[U] = u = m if u > m else (-m if u < -m else u)
+    return u
+
+
+@kernel
+def _ladrc_axis(p: np.ndarray, s: np.ndarray, setpoint: float, y: float) -> float:
+    """One control step of Gao's linear ADRC axis: setpoint and measured angle (rad) -> torque (N·m),
+    limited. LinearEso.update is written out here (bit-identical, as in _adrc_axis)."""
+    y, u_eso = _eso_input(p, s, y)
+    h = p[H]
+    # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
+    acc = s[Z3] + p[B0] * u_eso
+    z1 = s[Z1] + h * (s[Z2] + 0.5 * h * acc)
+    z2 = s[Z2] + h * acc
+    e = z1 - y
+    s[Z1] = z1 = z1 - h * p[BETA1] * e
+    s[Z2] = z2 = z2 - h * p[BETA2] * e
+    s[Z3] = z3 = s[Z3] - h * p[BETA3] * e
+    r = _limit_setpoint(p, s, setpoint)
+    u = (p[KP] * (r - z1) - p[KD] * z2 - z3) / p[B0]
+    m = p[U_MAX]
+    s[U] = u = m if u > m else (-m if u < -m else u)
+    return u
+
+
+@kernel
+def _adrc_attitude(params: np.ndarray, state: np.ndarray, setpoint: np.ndarray, y: np.ndarray, out: np.ndarray) -> None:
+    """Han's ADRC on the three axes (rows of params and state): out = torques (N·m)."""
+    for i in range(3):
+        out[i] = _adrc_axis(params[i], state[i], setpoint[i], y[i])
+
+
+@kernel
+def _ladrc_attitude(
+    params: np.ndarray, state: np.ndarray, setpoint: np.ndarray, y: np.ndarray, out: np.ndarray
+) -> None:
+    """Gao's linear ADRC on the three axes (rows of params and state): out = torques (N·m)."""
+    for i in range(3):
+        out[i] = _ladrc_axis(params[i], state[i], setpoint[i], y[i])
+
+
+@kernel
+def _set_applied(state: np.ndarray, u: np.ndarray) -> None:
+    """Replace each axis's last command by the torque actually commanded."""
+    for i in range(3):
+        state[i, U] = u[i]
+
+
 class _AxisBase:
     """Shared plumbing of one ADRC axis: first-call start, setpoint rate limit, wrap, output limit,
     and the torque the ESO is told was applied.
@@ -199,10 +356,12 @@ class _AxisBase:
     On a wrapped (yaw) axis the setpoint and measurement are unwrapped next to the internal states
     (x → s + wrap(x − s)), so the TD and ESO work on a continuous angle; all angle states are moved
     by 2π together whenever the observer's angle leaves (−π, π].
+
+    The constants and the state are float64 rows (`params`, `state`, columns named by this module's
+    constants) that the kernels update in place; in a 3-axis controller they are rows of its arrays.
     """
 
-    eso: NonlinearEso | LinearEso
-    td: TrackingDifferentiator | None = None
+    n_params: int
 
     def __init__(self, h: float, b0: float, u_max: float, rate_limit: float, actuator_tau: float, wrap: bool) -> None:
         if not (h > 0.0 and b0 > 0.0 and u_max > 0.0 and rate_limit > 0.0 and actuator_tau >= 0.0):
@@ -210,54 +369,42 @@ class _AxisBase:
         self.h = h
         self.b0 = b0
         self.u_max = u_max
-        self.step_max = rate_limit * h
         self.wrap = wrap
-        self.lag_keep = math.exp(-h / actuator_tau) if actuator_tau > 0.0 else 0.0
-        self.lag_mean = actuator_tau / h * (1.0 - self.lag_keep)
-        self.started = False
-        self.sp = 0.0  # rad, rate-limited setpoint
-        self.u = 0.0  # N·m, last limited command
-        self.u_act = 0.0  # N·m, modelled torque acting now
+        lag_keep = math.exp(-h / actuator_tau) if actuator_tau > 0.0 else 0.0
+        p = self.params = np.zeros(self.n_params)
+        p[H], p[B0], p[U_MAX], p[STEP_MAX], p[WRAP] = h, b0, u_max, rate_limit * h, float(wrap)
+        # The lag's factors: ũ' = u + (ũ − u)·e^(−h/τ), and its mean over the step, (τ/h)(1 − e^(−h/τ)).
+        p[LAG_KEEP], p[LAG_MEAN] = lag_keep, actuator_tau / h * (1.0 - lag_keep)
+        self.state = np.zeros(N_STATE)
+
+    @property
+    def sp(self) -> float:
+        """The rate-limited setpoint, rad."""
+        return float(self.state[SP])
+
+    @property
+    def u(self) -> float:
+        """The last limited command, N·m."""
+        return float(self.state[U])
+
+    @property
+    def u_act(self) -> float:
+        """The modelled torque acting now, N·m."""
+        return float(self.state[U_ACT])
+
+    @property
+    def z(self) -> tuple[float, float, float]:
+        """The ESO's estimates of the angle, its rate and the total disturbance f."""
+        return float(self.state[Z1]), float(self.state[Z2]), float(self.state[Z3])
 
     def reset(self) -> None:
         """Forget all state; the next update starts from its measurement."""
-        self.started = False
-        self.u = self.u_act = 0.0
+        self.state[STARTED] = 0.0
+        self.state[U] = self.state[U_ACT] = 0.0
 
     def applied(self, u: float) -> None:
         """Replace the last command by what was actually commanded (e.g. after the mixer's saturation)."""
-        self.u = u
-
-    def _eso_input(self, y: float) -> tuple[float, float]:
-        """Start on the first call, unwrap y on a wrapped axis and step the actuator lag; returns the
-        measurement and the input for this step's ESO update."""
-        eso = self.eso
-        if not self.started:
-            self.started = True
-            self.sp = y
-            eso.reset(y)
-            if self.td is not None:
-                self.td.reset(y)
-        if self.wrap:
-            y = eso.z1 + wrap_pi(y - eso.z1)
-            if eso.z1 > math.pi or eso.z1 <= -math.pi:
-                shift = eso.z1 - wrap_pi(eso.z1)
-                eso.z1 -= shift
-                self.sp -= shift
-                y -= shift
-                if self.td is not None:
-                    self.td.v1 -= shift
-        u, du = self.u, self.u_act - self.u
-        self.u_act = u + du * self.lag_keep
-        return y, u + du * self.lag_mean
-
-    def _limit_setpoint(self, sp: float) -> float:
-        d = sp - self.sp
-        if self.wrap:
-            d = wrap_pi(d)
-        m = self.step_max
-        self.sp += m if d > m else (-m if d < -m else d)
-        return self.sp
+        self.state[U] = u
 
 
 class AdrcAxis(_AxisBase):
@@ -269,6 +416,8 @@ class AdrcAxis(_AxisBase):
     as the paper's "same parameters on all channels" intends. It equals eq. 13 with k_i → k_i/b0.
     The ESO is fed the output after the torque limit, so saturation is not mistaken for disturbance.
     """
+
+    n_params = N_ADRC_PARAMS
 
     def __init__(
         self,
@@ -282,69 +431,31 @@ class AdrcAxis(_AxisBase):
     ) -> None:
         super().__init__(h, b0, u_max, rate_limit, actuator_tau, wrap)
         betas = han_eso_betas(h)
-        b01 = gains.beta01 if gains.beta01 is not None else betas[0]
-        b02 = gains.beta02 if gains.beta02 is not None else betas[1]
-        b03 = gains.beta03 if gains.beta03 is not None else betas[2]
-        h0 = gains.h0_s if gains.h0_s is not None else h
-        self.td = TrackingDifferentiator(gains.r0, h0, h)
-        self.eso = NonlinearEso(b01, b02, b03, b0, gains.eso_delta, h)
+        self.beta01 = gains.beta01 if gains.beta01 is not None else betas[0]
+        self.beta02 = gains.beta02 if gains.beta02 is not None else betas[1]
+        self.beta03 = gains.beta03 if gains.beta03 is not None else betas[2]
+        self.r0 = gains.r0
+        self.h0 = gains.h0_s if gains.h0_s is not None else h
+        self.eso_delta = gains.eso_delta
         self.k1, self.k2 = gains.k1, gains.k2
         self.alpha1, self.alpha2, self.delta = gains.alpha1, gains.alpha2, gains.delta
+        p = self.params
+        p[R0], p[H0], p[BETA01], p[BETA02], p[BETA03] = self.r0, self.h0, self.beta01, self.beta02, self.beta03
+        # Han's ESO exponents, and the linear-zone divisors δ^(1 − α) of the inlined fal, the reference's
+        # very expressions.
+        p[ESO_DELTA], p[ESO_ALPHA1], p[ESO_ALPHA2] = self.eso_delta, 0.5, 0.25
+        p[ESO_DIV1], p[ESO_DIV2] = self.eso_delta ** (1.0 - 0.5), self.eso_delta ** (1.0 - 0.25)
+        p[K1], p[K2], p[ALPHA1], p[ALPHA2], p[DELTA] = self.k1, self.k2, self.alpha1, self.alpha2, self.delta
+        p[DIV1], p[DIV2] = self.delta ** (1.0 - self.alpha1), self.delta ** (1.0 - self.alpha2)
 
-        # Constants of the inlined fal: its linear-zone divisors δ^(1 − α), the reference's very expressions.
-        self._eso_div05 = self.eso.delta ** (1.0 - 0.5)
-        self._eso_div025 = self.eso.delta ** (1.0 - 0.25)
-        self._div1 = self.delta ** (1.0 - self.alpha1)
-        self._div2 = self.delta ** (1.0 - self.alpha2)
+    @property
+    def v(self) -> tuple[float, float]:
+        """The TD's tracked setpoint and its rate."""
+        return float(self.state[V1]), float(self.state[V2])
 
     def update(self, setpoint: float, y: float) -> float:
-        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited.
-
-        NonlinearEso.update, TrackingDifferentiator.update, fhan and fal are written out here: at three axes
-        and 500 Hz the calls cost more than the arithmetic. Each line is the reference's expression in
-        the same order, so the result is bit-identical (tests/test_adrc.py checks it).
-        """
-        y, u_eso = self._eso_input(y)
-        eso = self.eso
-        h = eso.h
-        # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
-        acc = eso.z3 + eso.b0 * u_eso
-        z1 = eso.z1 + h * (eso.z2 + 0.5 * h * acc)
-        z2 = eso.z2 + h * acc
-        e = z1 - y
-        ae = abs(e)
-        if ae > eso.delta:  # fal(e, 0.5, δ) and fal(e, 0.25, δ), eq. 15: |e|^α·sign(e) outside δ
-            fal05, fal025 = math.copysign(ae**0.5, e), math.copysign(ae**0.25, e)
-        else:  # and e / δ^(1−α) inside
-            fal05, fal025 = e / self._eso_div05, e / self._eso_div025
-        eso.z1 = z1 = z1 - h * eso.beta01 * e
-        eso.z2 = z2 = z2 - h * eso.beta02 * fal05
-        eso.z3 = z3 = eso.z3 - h * eso.beta03 * fal025
-        # TD (eq. 13): v1 += h·v2, v2 += h·fhan(v1 − sp, v2, r0, h0), both from the old values,
-        # with fhan (eq. 14) in the closed form of fhan() above.
-        sp = self._limit_setpoint(setpoint)
-        td = self.td
-        v1, v2 = td.v1, td.v2
-        r, h0 = td.r0, td.h0
-        dr = r * h0 * h0
-        a0 = h0 * v2
-        yr = v1 - sp + a0
-        ay = abs(yr)
-        if ay < dr:
-            a = a0 + yr
-        else:
-            a2 = a0 + math.copysign((math.sqrt(dr * (dr + 8.0 * ay)) - dr) * 0.5, yr)
-            a = a2 if ay > dr else 0.5 * (a0 + yr + a2)
-        fh = -r * a / dr if abs(a) <= dr else -math.copysign(r, a)
-        td.v1, td.v2 = v1, v2 = v1 + td.h * v2, v2 + td.h * fh
-        # NLSEF (eq. 13): u0 = k1·fal(e1, α1, δ) + k2·fal(e2, α2, δ), u = (u0 − z3)/b0.
-        e1, e2, d = v1 - z1, v2 - z2, self.delta
-        fal1 = math.copysign(abs(e1) ** self.alpha1, e1) if abs(e1) > d else e1 / self._div1
-        fal2 = math.copysign(abs(e2) ** self.alpha2, e2) if abs(e2) > d else e2 / self._div2
-        u = (self.k1 * fal1 + self.k2 * fal2 - z3) / self.b0
-        m = self.u_max
-        self.u = u = m if u > m else (-m if u < -m else u)
-        return u
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
+        return _adrc_axis(self.params, self.state, setpoint, y)
 
 
 class LinearAdrcAxis(_AxisBase):
@@ -353,6 +464,8 @@ class LinearAdrcAxis(_AxisBase):
     With b0 equal to the plant's b, no actuator lag and a fast observer the loop is (s + ωc)²: no
     overshoot and a 2% settling time of about 5.8/ωc. r is the rate-limited setpoint.
     """
+
+    n_params = N_LADRC_PARAMS
 
     def __init__(
         self,
@@ -365,37 +478,26 @@ class LinearAdrcAxis(_AxisBase):
         wrap: bool = False,
     ) -> None:
         super().__init__(h, b0, u_max, rate_limit, actuator_tau, wrap)
-        self.eso = LinearEso(gains.omega_o, b0, h)
+        eso = LinearEso(gains.omega_o, b0, h)  # checks ωo·h and gives the gains 3ωo, 3ωo², ωo³
+        self.beta1, self.beta2, self.beta3 = eso.beta1, eso.beta2, eso.beta3
         self.kp = gains.omega_c**2
         self.kd = 2.0 * gains.omega_c
+        p = self.params
+        p[BETA1], p[BETA2], p[BETA3], p[KP], p[KD] = self.beta1, self.beta2, self.beta3, self.kp, self.kd
 
     def update(self, setpoint: float, y: float) -> float:
-        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited.
-
-        LinearEso.update is written out here (bit-identical, as in AdrcAxis.update).
-        """
-        y, u_eso = self._eso_input(y)
-        eso = self.eso
-        h = eso.h
-        # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
-        acc = eso.z3 + eso.b0 * u_eso
-        z1 = eso.z1 + h * (eso.z2 + 0.5 * h * acc)
-        z2 = eso.z2 + h * acc
-        e = z1 - y
-        eso.z1 = z1 = z1 - h * eso.beta1 * e
-        eso.z2 = z2 = z2 - h * eso.beta2 * e
-        eso.z3 = z3 = eso.z3 - h * eso.beta3 * e
-        r = self._limit_setpoint(setpoint)
-        u = (self.kp * (r - z1) - self.kd * z2 - z3) / self.b0
-        m = self.u_max
-        self.u = u = m if u > m else (-m if u < -m else u)
-        return u
+        """One control step: setpoint and measured angle (rad) -> torque (N·m), limited."""
+        return _ladrc_axis(self.params, self.state, setpoint, y)
 
 
 class _AttitudeBase:
     """Three independent channels (roll, pitch, yaw) on the estimated Euler angles (eq. 10-12: the
     virtual control splits the attitude loop into three channels; coupling is left to the ESO).
-    b0 = b0_scale / I per axis; the yaw axis wraps its angle errors to (−π, π]."""
+    b0 = b0_scale / I per axis; the yaw axis wraps its angle errors to (−π, π].
+
+    The axes' rows are stacked into (3, n) `params` and `state` arrays, so that one kernel call runs
+    all three; `axes[i]` works on row i of them.
+    """
 
     axis_class: type[AdrcAxis] | type[LinearAdrcAxis]
 
@@ -414,21 +516,14 @@ class _AttitudeBase:
             b0 = g.b0_scale / inertia[i]
             axes.append(self.axis_class(g, dt_s, b0, u_max, rate, gains.actuator_tau_s, wrap=i == 2))
         self.axes = tuple(axes)
-
-    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
-        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
-        s0, s1, s2 = setpoint_rad.tolist()
-        y0, y1, y2 = att.euler_rad.tolist()
-        a0, a1, a2 = self.axes
-        return np.array((a0.update(s0, y0), a1.update(s1, y1), a2.update(s2, y2)))
+        self.params = np.stack([a.params for a in axes])
+        self.state = np.stack([a.state for a in axes])
+        for i, a in enumerate(axes):
+            a.params, a.state = self.params[i], self.state[i]
 
     def applied(self, torque_b: np.ndarray | tuple[float, float, float]) -> None:
         """Tell the observers the torque the mixer actually commanded, if it had to saturate further."""
-        u0, u1, u2 = torque_b.tolist() if isinstance(torque_b, np.ndarray) else torque_b
-        a0, a1, a2 = self.axes
-        a0.applied(u0)
-        a1.applied(u1)
-        a2.applied(u2)
+        _set_applied(self.state, torque_b if isinstance(torque_b, np.ndarray) else np.array(torque_b, dtype=float))
 
     def reset(self) -> None:
         """Forget all state; the next update starts from its measurement."""
@@ -441,8 +536,20 @@ class AdrcAttitude(_AttitudeBase):
 
     axis_class = AdrcAxis
 
+    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
+        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
+        out = np.empty(3)
+        _adrc_attitude(self.params, self.state, setpoint_rad, att.euler_rad, out)
+        return out
+
 
 class LinearAdrcAttitude(_AttitudeBase):
     """Gao's linear ADRC on roll, pitch and yaw (LinearAdrcGains)."""
 
     axis_class = LinearAdrcAxis
+
+    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
+        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
+        out = np.empty(3)
+        _ladrc_attitude(self.params, self.state, setpoint_rad, att.euler_rad, out)
+        return out

@@ -15,8 +15,8 @@ import numpy as np
 from uavctl.control.adrc import AdrcAttitude, LinearAdrcAttitude
 from uavctl.control.gains import AdrcGains, LinearAdrcGains, PidAttitudeGains
 from uavctl.control.pid import Pid
+from uavctl.jit import kernel
 from uavctl.messages import AttitudeEstimate
-from uavctl.rotations import wrap_pi
 
 AttitudeKind = Literal["adrc", "ladrc", "pid"]
 
@@ -33,6 +33,73 @@ class AttitudeController(Protocol):
         ...
 
 
+# Columns of PidAttitude's (3, n) parameter rows, one per axis: its angle gain and body-rate limit, its
+# inertia, and the rate PID's gains, period, output limits (angular acceleration), derivative low-pass
+# coefficient and integral bound (those of a `Pid`).
+ANGLE_P, RATE_MAX, INERTIA, KP, KI, KD, DT, OUT_MIN, OUT_MAX, D_ALPHA, I_LIMIT = range(11)
+# Columns of its state rows: the rate PID's integral, derivative state, last measurement and whether it has one.
+INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
+
+
+@kernel
+def _wrap_pi(angle: float) -> float:
+    """uavctl.rotations.wrap_pi, the same expressions (np.fmod: numba has no math.fmod; both are C's exact
+    fmod). A copy because kernels call only kernels of their own file: numba's on-disk cache does not
+    notice when another file changes."""
+    a = np.fmod(angle + math.pi, 2.0 * math.pi)
+    if a <= 0.0:
+        a += 2.0 * math.pi
+    return a - math.pi
+
+
+@kernel
+def _clamp(x: float, lo: float, hi: float) -> float:
+    """min(max(x, lo), hi) as Python's builtins evaluate it."""
+    x = lo if lo > x else x
+    return hi if hi < x else x
+
+
+@kernel
+def _rate_pid(p: np.ndarray, s: np.ndarray, setpoint: float, measurement: float) -> float:
+    """Pid.update (saturated = 0) on a parameter and a state row, its expressions in the same order."""
+    e = setpoint - measurement
+    if s[HAS_LAST] != 0.0:
+        raw = -(measurement - s[LAST_MEAS]) / p[DT]
+        s[D_STATE] += p[D_ALPHA] * (raw - s[D_STATE])
+    s[LAST_MEAS], s[HAS_LAST] = measurement, 1.0
+    pd = p[KP] * e + p[KD] * s[D_STATE]
+    u = pd + s[INTEGRAL]
+    out_min, out_max = p[OUT_MIN], p[OUT_MAX]
+    if not ((e > 0.0 and u >= out_max) or (e < 0.0 and u <= out_min)):
+        lim = p[I_LIMIT]
+        i = s[INTEGRAL] + p[KI] * e * p[DT]
+        s[INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
+        u = pd + s[INTEGRAL]
+    return out_max if u > out_max else (out_min if u < out_min else u)
+
+
+@kernel
+def _cascade(
+    params: np.ndarray, state: np.ndarray, setpoint: np.ndarray, euler: np.ndarray, omega: np.ndarray, out: np.ndarray
+) -> None:
+    """PidAttitude.update: out = body torques (N·m)."""
+    roll, pitch, yaw = euler[0], euler[1], euler[2]
+    droll = params[0, ANGLE_P] * (setpoint[0] - roll)
+    dpitch = params[1, ANGLE_P] * (setpoint[1] - pitch)
+    dyaw = params[2, ANGLE_P] * _wrap_pi(setpoint[2] - yaw)
+    sr, cr = math.sin(roll), math.cos(roll)
+    sp, cp = math.sin(pitch), math.cos(pitch)
+    # Euler-angle rates -> body rates: p = φ̇ − sinθ·ψ̇, q = cosφ·θ̇ + sinφ·cosθ·ψ̇, r = −sinφ·θ̇ + cosφ·cosθ·ψ̇.
+    m, my = params[0, RATE_MAX], params[2, RATE_MAX]
+    rate_sp = (
+        _clamp(droll - sp * dyaw, -m, m),
+        _clamp(cr * dpitch + sr * cp * dyaw, -m, m),
+        _clamp(-sr * dpitch + cr * cp * dyaw, -my, my),
+    )
+    for i in range(3):
+        out[i] = params[i, INERTIA] * _rate_pid(params[i], state[i], rate_sp[i], omega[i])
+
+
 class PidAttitude:
     """Cascade PID: angle P -> body-rate setpoint -> rate PID (on the estimated body rates) -> torque.
 
@@ -40,42 +107,32 @@ class PidAttitude:
     mapped to body rates with the ZYX kinematics p = φ̇ − sinθ·ψ̇, q = cosφ·θ̇ + sinφ·cosθ·ψ̇,
     r = −sinφ·θ̇ + cosφ·cosθ·ψ̇, then limited. The rate PIDs work in angular acceleration (derivative
     on the measured rate, clamping anti-windup at the torque limit / I) and are scaled by I.
+
+    One kernel call per update; the rate PIDs are `Pid`s written out on float64 rows (`params`, `state`).
     """
 
     def __init__(self, gains: PidAttitudeGains, dt_s: float, inertia_b: np.ndarray) -> None:
         self.inertia = np.asarray(inertia_b, dtype=float).tolist()
-        self.kp_rp = gains.angle_p_rp
-        self.kp_yaw = gains.angle_p_yaw
-        self.rate_max_rp = gains.rate_limit_rp_rps
-        self.rate_max_yaw = gains.rate_limit_yaw_rps
         torque_max = (gains.torque_max_rp_nm, gains.torque_max_rp_nm, gains.torque_max_yaw_nm)
         rate_gains = (gains.rate_rp, gains.rate_rp, gains.rate_yaw)
-        self.rate_pids = tuple(
-            Pid.from_gains(g, dt_s, -t / i, t / i) for g, t, i in zip(rate_gains, torque_max, self.inertia, strict=True)
-        )
+        angle_p = (gains.angle_p_rp, gains.angle_p_rp, gains.angle_p_yaw)
+        rate_max = (gains.rate_limit_rp_rps, gains.rate_limit_rp_rps, gains.rate_limit_yaw_rps)
+        self.params = np.empty((3, I_LIMIT + 1))
+        for i, (g, t, inertia) in enumerate(zip(rate_gains, torque_max, self.inertia, strict=True)):
+            pid = Pid.from_gains(g, dt_s, -t / inertia, t / inertia)  # validates and derives the PID constants
+            self.params[i] = (angle_p[i], rate_max[i], inertia, pid.kp, pid.ki, pid.kd, pid.dt, pid.out_min,
+                              pid.out_max, pid.d_alpha, pid.i_limit)  # fmt: skip
+        self.state = np.zeros((3, HAS_LAST + 1))
 
     def reset(self) -> None:
         """Clear the rate loops' integrals and derivative memories."""
-        for pid in self.rate_pids:
-            pid.reset()
+        self.state[:] = 0.0
 
     def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
         """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
-        s0, s1, s2 = setpoint_rad.tolist()
-        roll, pitch, yaw = att.euler_rad.tolist()
-        p, q, r = att.omega_b.tolist()
-        droll = self.kp_rp * (s0 - roll)
-        dpitch = self.kp_rp * (s1 - pitch)
-        dyaw = self.kp_yaw * wrap_pi(s2 - yaw)
-        sr, cr = math.sin(roll), math.cos(roll)
-        sp, cp = math.sin(pitch), math.cos(pitch)
-        m, my = self.rate_max_rp, self.rate_max_yaw
-        p_sp = min(max(droll - sp * dyaw, -m), m)
-        q_sp = min(max(cr * dpitch + sr * cp * dyaw, -m), m)
-        r_sp = min(max(-sr * dpitch + cr * cp * dyaw, -my), my)
-        pid0, pid1, pid2 = self.rate_pids
-        i0, i1, i2 = self.inertia
-        return np.array((i0 * pid0.update(p_sp, p), i1 * pid1.update(q_sp, q), i2 * pid2.update(r_sp, r)))
+        out = np.empty(3)
+        _cascade(self.params, self.state, setpoint_rad, att.euler_rad, att.omega_b, out)
+        return out
 
 
 def make_attitude_controller(
