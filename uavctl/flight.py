@@ -250,9 +250,11 @@ class Flight:
             # 4. attitude loop and mixer
             if flying and k % p_att == 0:
                 torque = self.attitude_ctrl.update(sp_euler, att_est)
-                thrusts = self.mixer.mix(collective, torque)
                 if feed_back is not None:  # observer-based controllers are told the torque after saturation
-                    feed_back(self.mixer.unmix(thrusts)[1:])
+                    thrusts, applied = self.mixer.mix_with_applied(collective, torque)
+                    feed_back(applied)
+                else:
+                    thrusts = self.mixer.mix(collective, torque)
                 plant.apply(thrusts)
             # 5. log, outcome
             if k % p_log == 0:
