@@ -95,18 +95,14 @@ def test_noise_scales_the_white_noise_inside_the_window_only():
 
 
 def test_bias_step_and_ramp_on_the_barometer():
-    got = run(
-        [{"kind": "bias", "target": "baro", "step": 2.0, "ramp": -1.0, "start_s": START, "duration_s": 0.5}]
-    )
+    got = run([{"kind": "bias", "target": "baro", "step": 2.0, "ramp": -1.0, "start_s": START, "duration_s": 0.5}])
     for s in got["baro"]:
         expected = 2.0 - 1.0 * (s.t_s - START) if inside(s.t_s) else 0.0
         assert s.height_m - Z == pytest.approx(expected, abs=1e-6), s.t_s
 
 
 def test_bias_vector_on_the_accelerometer_per_axis():
-    got = run(
-        [{"kind": "bias", "target": "accel", "step": [0.5, -0.5, 1.0], "start_s": START, "duration_s": 0.5}]
-    )
+    got = run([{"kind": "bias", "target": "accel", "step": [0.5, -0.5, 1.0], "start_s": START, "duration_s": 0.5}])
     for s in got["imu"]:
         off = np.array([0.5, -0.5, 1.0]) if inside(s.t_s) else np.zeros(3)
         assert s.accel_b - np.array(TRUTH["specific_force_b"]) == pytest.approx(off, abs=1e-12)
@@ -274,9 +270,7 @@ def test_each_event_has_its_own_stream():
 def test_an_event_leaves_the_sensor_noise_outside_its_window_unchanged():
     cfg = SensorsConfig()
     plain = run([], cfg)
-    jammed = run(
-        [{"kind": "noise", "target": "baro", "factor": 10.0, "start_s": START, "duration_s": 0.5}], cfg
-    )
+    jammed = run([{"kind": "noise", "target": "baro", "factor": 10.0, "start_s": START, "duration_s": 0.5}], cfg)
     out_plain = [key(s) for s in plain["baro"] if not inside(s.t_s)]
     out_jammed = [key(s) for s in jammed["baro"] if not inside(s.t_s)]
     assert out_plain == out_jammed

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import subprocess
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +16,7 @@ from pydantic import ValidationError
 
 from uavctl.config import RatesConfig
 from uavctl.interference import RtkFixLoss
+from uavctl.messages import ImuSample, Measurements, RangeSample
 from uavctl.plant import Plant
 from uavctl.sensors import (
     BaroConfig,
@@ -21,8 +26,10 @@ from uavctl.sensors import (
     SensorsConfig,
     SensorSuite,
     UltrasonicConfig,
+    imu_sample,
     isa_altitude_m,
     isa_pressure_pa,
+    measurements,
 )
 
 TRUTH = {
@@ -168,8 +175,19 @@ def test_baro_pressure_is_quantized_to_the_lsb(long_hover):
 
 # --- biases and drift, across realisations -------------------------------------------------------------
 
-SLOW = RatesConfig(physics=100, imu=50, mag=50, baro=50, gnss=10, ultrasonic=10, attitude=50, estimator=50, height=50,
-                   position=50, log=50)
+SLOW = RatesConfig(
+    physics=100,
+    imu=50,
+    mag=50,
+    baro=50,
+    gnss=10,
+    ultrasonic=10,
+    attitude=50,
+    estimator=50,
+    height=50,
+    position=50,
+    log=50,
+)
 NO_LATENCY = {"rtk": RtkConfig(latency_s=0.0), "ultrasonic": UltrasonicConfig(latency_s=0.0)}
 
 
@@ -300,9 +318,7 @@ def test_polling_a_tick_twice_does_not_advance_the_noise():
     assert np.array_equal(suite.poll(2).imu.accel_b, ref.poll(2).imu.accel_b)
 
 
-@pytest.mark.parametrize(
-    ("true_range", "delivered"), [(-1.0, False), (0.1, False), (1.0, True), (4.5, False)]
-)
+@pytest.mark.parametrize(("true_range", "delivered"), [(-1.0, False), (0.1, False), (1.0, True), (4.5, False)])
 def test_ultrasonic_only_inside_its_valid_window(true_range, delivered):
     cfg = SensorsConfig(ultrasonic=UltrasonicConfig(sigma_m=0.0, sigma_rel=0.0, latency_s=0.0))
     got = collect(SensorSuite(FakePlant(range_m=true_range), cfg, RatesConfig(), [], 0), 1.0)["range"]
@@ -349,9 +365,7 @@ def test_latency_must_be_whole_physics_ticks():
     with pytest.raises(ValueError, match=r"sensors\.baro\.latency_s"):
         SensorSuite(FakePlant(), cfg, RatesConfig(physics=1000), [], 0)
     with pytest.raises(ValueError, match=r"sensors\.rtk\.latency_s"):  # 0.11 s is 27.5 ticks at 250 Hz
-        SensorSuite(
-            FakePlant(250), SensorsConfig(), RatesConfig(physics=250, imu=250, mag=50, baro=50), [], 0
-        )
+        SensorSuite(FakePlant(250), SensorsConfig(), RatesConfig(physics=250, imu=250, mag=50, baro=50), [], 0)
 
 
 def test_rate_must_divide_the_physics_rate():
@@ -405,3 +419,55 @@ def test_on_the_real_plant_at_hover_the_samples_read_the_true_state():
     assert np.linalg.norm(np.mean([s.field_b for s in got["mag"]], axis=0)) == pytest.approx(
         np.linalg.norm(plant.mag_b), rel=0.05
     )
+
+
+# --- the fast paths ---------------------------------------------------------------------------------
+
+
+def test_fast_message_constructors_build_the_same_messages():
+    a, g = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
+    imu = ImuSample(0.5, a, g)
+    assert key(imu_sample(0.5, a, g)) == key(imu)
+    assert measurements(imu) == Measurements(imu)
+    assert measurements(None, None, None, None, RangeSample(0.5, 1.0)) == Measurements(range=RangeSample(0.5, 1.0))
+    assert {f.name for f in dataclasses.fields(Measurements)} == {"imu", "mag", "baro", "gnss", "range"}
+    assert {f.name for f in dataclasses.fields(ImuSample)} == {"t_s", "accel_b", "gyro_b"}
+
+
+def test_delivered_imu_samples_never_change_over_several_output_blocks():
+    suite = SensorSuite(FakePlant(), SensorsConfig(), RatesConfig(), [], 2)
+    first = [suite.poll(k).imu for k in range(0, 20, 2)]
+    kept = [key(s) for s in first]
+    collect(suite, 3.0)  # 1500 more samples: past several 512-row output blocks
+    assert [key(s) for s in first] == kept
+
+
+_JIT_CHECK = """
+import hashlib, sys
+sys.path.insert(0, sys.argv[1])
+from pydantic import TypeAdapter
+from test_sensors import FakePlant, collect, _fingerprint
+from uavctl.config import RatesConfig
+from uavctl.interference import InterferenceEvent
+from uavctl.sensors import SensorSuite, SensorsConfig
+events = TypeAdapter(list[InterferenceEvent]).validate_python([
+    {"kind": "noise", "target": "gyro", "factor": 4.0, "start_s": 0.3, "duration_s": 0.5},
+    {"kind": "outliers", "target": "accel", "probability": 0.2, "size": 1.0, "start_s": 0.2, "duration_s": 0.6},
+    {"kind": "stuck", "target": "gyro", "start_s": 0.5, "duration_s": 0.2},
+    {"kind": "bias", "target": "accel", "step": 0.3, "ramp": 0.1, "start_s": 0.4, "duration_s": 0.3},
+])
+suite = SensorSuite(FakePlant(), SensorsConfig(), RatesConfig(), events, 7)
+print(hashlib.sha256(repr(_fingerprint(collect(suite, 1.5))).encode()).hexdigest())
+"""
+
+
+def test_compiled_and_interpreted_kernels_give_the_same_samples():
+    """The IMU kernels (clean and under interference, across output blocks) match NUMBA_DISABLE_JIT=1."""
+    tests = str(Path(__file__).resolve().parent)
+
+    def run(disable: str) -> str:
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
+        cmd = [sys.executable, "-c", _JIT_CHECK, tests]
+        return subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout.strip()
+
+    assert run("1") == run("0")

@@ -18,6 +18,8 @@ one number (the same on every axis) or three; baro and ultrasonic take one numbe
 
 from __future__ import annotations
 
+import bisect
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -27,6 +29,7 @@ import numpy as np
 from pydantic import Field, PlainValidator, model_validator
 
 from uavctl.config import Strict
+from uavctl.noise import Uniforms
 from uavctl.rng import stream as rng_stream
 
 StreamTarget = Literal["imu", "mag", "baro", "rtk", "ultrasonic"]
@@ -95,8 +98,7 @@ class _ValueEvent(_Event):
             for name in self.value_fields:
                 if isinstance(getattr(self, name), tuple):
                     raise ValueError(
-                        f"{name}: target {self.target} takes one number, got 3 "
-                        f"(3 values are for accel, gyro, mag, rtk)"
+                        f"{name}: target {self.target} takes one number, got 3 (3 values are for accel, gyro, mag, rtk)"
                     )
         return self
 
@@ -216,26 +218,85 @@ class Effects:
 class _Active:
     """One event compiled for the sample path: its window in ticks and its values per axis."""
 
-    __slots__ = ("axes", "end_k", "event", "extra_ticks", "ramp", "rate", "rng", "start_k", "step")
+    __slots__ = ("axes", "end_k", "event", "extra_ticks", "ramp", "rate", "start_k", "step", "uniforms")
 
     def __init__(self, ev: _Event, rng: np.random.Generator, physics_hz: int, field: str) -> None:
         self.event = ev
-        self.rng = rng
         self.axes = AXES[ev.target]
         self.start_k = first_tick(ev.start_s, physics_hz)
         self.end_k = first_tick(ev.end_s, physics_hz)
-        self.extra_ticks = (
-            whole_ticks(ev.extra_s, physics_hz, f"{field}.extra_s") if isinstance(ev, Delay) else 0
-        )
+        self.extra_ticks = whole_ticks(ev.extra_s, physics_hz, f"{field}.extra_s") if isinstance(ev, Delay) else 0
         self.step = _expand(ev.step, self.axes) if isinstance(ev, Bias) else None
         self.ramp = _expand(ev.ramp, self.axes) if isinstance(ev, Bias) else None
         self.rate = _expand(ev.rate, self.axes) if isinstance(ev, Spoof) else None
+        # outliers: per sample, one uniform per axis for "hit" and one for the sign
+        self.uniforms = Uniforms(rng, 2 * len(self.axes)) if isinstance(ev, Outliers) else None
+
+    def add_offset(self, offset: list[float], t_s: float) -> None:
+        """Add this event's offset at sample time t_s (bias, spoof, outliers) to `offset`."""
+        ev = self.event
+        if isinstance(ev, Bias):
+            dt = t_s - ev.start_s
+            for j, i in enumerate(self.axes):
+                offset[i] += self.step[j] + self.ramp[j] * dt
+        elif isinstance(ev, Spoof):
+            dt = t_s - ev.start_s
+            for j, i in enumerate(self.axes):
+                offset[i] += self.rate[j] * dt
+        elif isinstance(ev, Outliers):
+            u = self.uniforms.next()
+            n = len(self.axes)
+            for j, i in enumerate(self.axes):
+                if u[j] < ev.probability:
+                    offset[i] += ev.size if u[n + j] < 0.5 else -ev.size
+
+
+@dataclass(frozen=True, slots=True)
+class _Segment:
+    """Ticks [start_k, end_k) with one set of active events: the parts of their effect that do not vary.
+
+    `offsets` are the active events with an offset (bias, spoof, outliers), in scenario order, so
+    that offsets add in the same order as the events are listed.
+    """
+
+    start_k: int
+    end_k: int
+    dropped: bool
+    extra_ticks: int
+    scale: list[float]
+    stuck: list[bool]
+    fix: str | None
+    offsets: tuple[_Active, ...]
+
+
+def _segment(active: Sequence[_Active], width: int, start_k: int, end_k: int) -> _Segment:
+    """The constant effect of the events `active` on [start_k, end_k): noise factors multiply in order."""
+    scale, stuck = [1.0] * width, [False] * width
+    dropped, extra, fix = False, 0, None
+    for a in active:
+        ev = a.event
+        if isinstance(ev, Dropout):
+            dropped = True
+        elif isinstance(ev, Delay):
+            extra += a.extra_ticks
+        elif isinstance(ev, Noise):
+            for i in a.axes:
+                scale[i] *= ev.factor
+        elif isinstance(ev, Stuck):
+            for i in a.axes:
+                stuck[i] = True
+        elif isinstance(ev, RtkFixLoss):
+            # "none" wins over "gnss" when two fix-loss events overlap
+            fix = "none" if ev.mode == "none" or fix == "none" else "gnss"
+    offsets = tuple(a for a in active if isinstance(a.event, Bias | Spoof | Outliers))
+    return _Segment(start_k, end_k, dropped, extra, scale, stuck, fix, offsets)
 
 
 class StreamInterference:
     """The events acting on one sensor stream (imu, mag, baro, rtk, ultrasonic), evaluated per sample.
 
-    `covers(k)` is a cheap test; `effects(k, t_s)` is only needed when it is true.
+    `covers(k)` is a cheap test; `effects(k, t_s)` is only needed when it is true. The window is cut
+    into segments at every event start and end; each segment's constant effect is computed once.
     """
 
     def __init__(
@@ -248,6 +309,13 @@ class StreamInterference:
         self._events = [_Active(ev, rng, physics_hz, field) for ev, rng, field in events]
         self._lo = min((a.start_k for a in self._events), default=0)
         self._hi = max((a.end_k for a in self._events), default=0)
+        cuts = sorted({a.start_k for a in self._events} | {a.end_k for a in self._events})
+        self._segments = [
+            _segment([a for a in self._events if a.start_k <= lo < a.end_k], self.width, lo, hi)
+            for lo, hi in itertools.pairwise(cuts)
+        ]
+        self._starts = [seg.start_k for seg in self._segments]
+        self._seg = self._segments[0] if self._segments else None
 
     @property
     def delay_ticks(self) -> list[int]:
@@ -264,42 +332,17 @@ class StreamInterference:
         return self._lo <= k < self._hi
 
     def effects(self, k: int, t_s: float) -> Effects:
-        """The combined effect of the events active at sample tick k (sample time t_s)."""
-        w = self.width
-        fx = Effects(False, 0, [1.0] * w, [0.0] * w, [False] * w, None)
-        for a in self._events:
-            if not a.start_k <= k < a.end_k:
-                continue
-            ev = a.event
-            kind = ev.kind
-            if kind == "dropout":
-                fx.dropped = True
-            elif kind == "delay":
-                fx.extra_ticks += a.extra_ticks
-            elif kind == "noise":
-                for i in a.axes:
-                    fx.scale[i] *= ev.factor
-            elif kind == "stuck":
-                for i in a.axes:
-                    fx.stuck[i] = True
-            elif kind == "bias":
-                dt = t_s - ev.start_s
-                for j, i in enumerate(a.axes):
-                    fx.offset[i] += a.step[j] + a.ramp[j] * dt
-            elif kind == "spoof":
-                dt = t_s - ev.start_s
-                for j, i in enumerate(a.axes):
-                    fx.offset[i] += a.rate[j] * dt
-            elif kind == "outliers":
-                u = a.rng.random(2 * len(a.axes))
-                n = len(a.axes)
-                for j, i in enumerate(a.axes):
-                    if u[j] < ev.probability:
-                        fx.offset[i] += ev.size if u[n + j] < 0.5 else -ev.size
-            elif kind == "rtk_fix_loss":
-                # "none" wins over "gnss" when two fix-loss events overlap
-                fx.fix = "none" if ev.mode == "none" or fx.fix == "none" else "gnss"
-        return fx
+        """The combined effect of the events active at sample tick k (sample time t_s), lo <= k < hi.
+
+        The lists in the result may be shared with other samples: they are read, never changed.
+        """
+        seg = self._seg
+        if not seg.start_k <= k < seg.end_k:
+            seg = self._seg = self._segments[bisect.bisect_right(self._starts, k) - 1]
+        offset = [0.0] * self.width
+        for a in seg.offsets:
+            a.add_offset(offset, t_s)
+        return Effects(seg.dropped, seg.extra_ticks, seg.scale, offset, seg.stuck, seg.fix)
 
 
 def split_by_stream(events: Sequence[_Event], seed: int, physics_hz: int) -> dict[str, StreamInterference]:

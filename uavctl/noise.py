@@ -1,9 +1,9 @@
-"""Sensor noise processes, pre-drawn in blocks so that one sample costs a list lookup.
+"""Sensor noise processes, pre-drawn in blocks so that one sample costs a lookup.
 
 Each process owns one `np.random.Generator` (from `uavctl.rng.stream`) and draws standard normals
 from it in fixed-size blocks; a process is advanced once per *sample* (never per read), so its
-statistics depend only on the sample period. Values come out as plain Python floats for the
-scalar math of the 500 Hz path.
+statistics depend only on the sample period. `BiasedWhite` keeps its block as float64 arrays for the
+sensors' compiled kernels; the other processes hand out rows of plain Python floats.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ import math
 from collections.abc import Iterator, Sequence
 
 import numpy as np
+
+from uavctl.jit import kernel
 
 BLOCK = 512  # samples drawn at a time, once running (the first blocks are smaller: short runs stay cheap)
 
@@ -48,20 +50,12 @@ class BiasedWhite:
       bias_n  = b0 + Σ_{j<n} s_rw·w_j   (random walk, s_rw = random_walk_step(...))
       white_n = σ_w·v_n                 (σ_w = white_sigma(...))
     with w, v independent standard normals. A reading is truth + bias_n + white_n.
+
+    The current block is held as float64 arrays (`total` = bias + white, `bias`, `white`, one row per
+    sample) for the sensors' kernels; `advance` gives the row of the next sample.
     """
 
-    __slots__ = (
-        "_bias",
-        "_i",
-        "_n",
-        "_next_bias",
-        "_rng",
-        "_rw",
-        "_sizes",
-        "_total",
-        "_white",
-        "_white_sigma",
-    )
+    __slots__ = ("_i", "_n", "_next_bias", "_rng", "_rw", "_sizes", "_white_sigma", "bias", "total", "white")
 
     def __init__(
         self,
@@ -75,9 +69,9 @@ class BiasedWhite:
         self._white_sigma = np.asarray(white_sigma, dtype=float)
         self._rw = np.asarray(rw_step, dtype=float)
         self._next_bias = rng.standard_normal(self._n) * np.asarray(turn_on_sigma, dtype=float)
-        self._bias = np.empty((0, self._n))
-        self._white = np.empty((0, self._n))
-        self._total: list[list[float]] = []
+        self.bias = np.empty((0, self._n))
+        self.white = np.empty((0, self._n))
+        self.total = np.empty((0, self._n))
         self._i = 0
         self._sizes = _block_sizes()
 
@@ -86,29 +80,29 @@ class BiasedWhite:
         w = self._rng.standard_normal((next(self._sizes), 2 * n))
         incr = w[:, n:] * self._rw
         csum = np.cumsum(incr, axis=0)
-        self._bias = (
-            self._next_bias + csum - incr
-        )  # exclusive cumulative sum: sample j has the steps before j
+        self.bias = self._next_bias + csum - incr  # exclusive cumulative sum: sample j has the steps before j
         self._next_bias = self._next_bias + csum[-1]
-        self._white = w[:, :n] * self._white_sigma
-        self._total = (self._bias + self._white).tolist()
+        self.white = w[:, :n] * self._white_sigma
+        self.total = self.bias + self.white
         self._i = 0
 
-    def next(self) -> list[float]:
-        """Advance to the next sample and return its bias + white noise (parts: `bias_now`, `white_now`)."""
-        if self._i >= len(self._total):
-            self._refill()
+    def advance(self) -> int:
+        """Advance to the next sample; its row in `total`, `bias` and `white` (drawing a block when needed)."""
         i = self._i
+        if i >= len(self.total):
+            self._refill()
+            i = 0
         self._i = i + 1
-        return self._total[i]
+        return i
 
-    def bias_now(self) -> list[float]:
-        """The bias of the current sample (the one the last `next` returned)."""
-        return self._bias[self._i - 1].tolist()
 
-    def white_now(self) -> list[float]:
-        """The white noise of the current sample."""
-        return self._white[self._i - 1].tolist()
+@kernel
+def _ar1_block(x: np.ndarray, phi: float, scale: np.ndarray, w: np.ndarray, rows: np.ndarray) -> None:
+    """rows[n] = x_n, then x_{n+1} = φ·x_n + s·w_n per axis; x (updated in place) ends at the next block's x_0."""
+    for n in range(w.shape[0]):
+        for a in range(x.shape[0]):
+            rows[n, a] = x[a]
+            x[a] = phi * x[a] + scale[a] * w[n, a]
 
 
 class GaussMarkov:
@@ -133,22 +127,18 @@ class GaussMarkov:
             raise ValueError(f"start: {start!r} (allowed: 'zero', 'stationary')")
         self._rng = rng
         self._phi = math.exp(-1.0 / (tau_s * rate_hz))
-        self._scale = [s * math.sqrt(1.0 - self._phi**2) for s in sigma]
+        self._scale = np.array([s * math.sqrt(1.0 - self._phi**2) for s in sigma])
         x0 = rng.standard_normal(len(sigma)) * np.asarray(sigma, dtype=float)
-        self._x = x0.tolist() if start == "stationary" else [0.0] * len(sigma)
+        self._x = x0 if start == "stationary" else np.zeros(len(sigma))  # the next row's value
         self._rows: list[list[float]] = []
         self._i = 0
         self._sizes = _block_sizes()
 
     def _refill(self) -> None:
-        phi, scale = self._phi, self._scale
-        x = self._x
-        rows = []
-        for w in self._rng.standard_normal((next(self._sizes), len(scale))).tolist():
-            rows.append(x)
-            x = [phi * xi + s * wi for xi, s, wi in zip(x, scale, w, strict=True)]
-        self._x = x
-        self._rows = rows
+        w = self._rng.standard_normal((next(self._sizes), len(self._scale)))
+        rows = np.empty_like(w)
+        _ar1_block(self._x, self._phi, self._scale, w, rows)
+        self._rows = rows.tolist()
         self._i = 0
 
     def next(self) -> list[float]:
@@ -175,6 +165,28 @@ class StandardNormals:
     def next(self) -> list[float]:
         if self._i >= len(self._rows):
             self._rows = self._rng.standard_normal((next(self._sizes), self._n)).tolist()
+            self._i = 0
+        i = self._i
+        self._i = i + 1
+        return self._rows[i]
+
+
+class Uniforms:
+    """Uniform [0, 1) rows of width n, pre-drawn in blocks (`Generator.random` gives the same numbers
+    drawn in one call or in many, so a block is the sequence of per-sample draws)."""
+
+    __slots__ = ("_i", "_n", "_rng", "_rows", "_sizes")
+
+    def __init__(self, rng: np.random.Generator, n: int) -> None:
+        self._rng = rng
+        self._n = n
+        self._rows: list[list[float]] = []
+        self._i = 0
+        self._sizes = _block_sizes()
+
+    def next(self) -> list[float]:
+        if self._i >= len(self._rows):
+            self._rows = self._rng.random((next(self._sizes), self._n)).tolist()
             self._i = 0
         i = self._i
         self._i = i + 1

@@ -7,7 +7,8 @@ to a delay line that delivers it `latency_s` later. `SensorSuite.poll(k)` return
 tick k. Only this module and the plant read the true state.
 
 Hot path: `poll` runs at up to 500 Hz, so every noise process is pre-drawn in blocks
-(uavctl/noise.py), the per-sample math is on Python floats, and no pydantic object is touched.
+(uavctl/noise.py), the IMU reading is one compiled kernel writing into a preallocated block (the
+slower sensors do their math on Python floats), and no pydantic object is touched.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from pydantic import Field, model_validator
 from uavctl.config import RatesConfig, Strict
 from uavctl.interference import Effects, InterferenceEvent, StreamInterference, split_by_stream, whole_ticks
 from uavctl.interference import windows as event_windows
+from uavctl.jit import kernel
 from uavctl.messages import BaroSample, GnssSample, ImuSample, MagSample, Measurements, RangeSample
 from uavctl.noise import (
     BiasedWhite,
@@ -182,6 +184,42 @@ def isa_altitude_m(p_pa: float) -> float:
     return ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (p_pa / ISA_P0_PA) ** (1.0 / ISA_EXP))
 
 
+# --- messages on the 500 Hz path -----------------------------------------------------------------
+# A frozen dataclass's __init__ sets each field through object.__setattr__ (~0.1 us a field). These two
+# build the same objects by setting the slots directly, about twice as fast (no other __init__ logic
+# is skipped: the messages have no __post_init__; tests/test_sensors.py checks they equal the originals).
+_new = object.__new__
+_IMU_T, _IMU_ACCEL, _IMU_GYRO = ImuSample.t_s.__set__, ImuSample.accel_b.__set__, ImuSample.gyro_b.__set__
+_M_IMU, _M_MAG, _M_BARO = Measurements.imu.__set__, Measurements.mag.__set__, Measurements.baro.__set__
+_M_GNSS, _M_RANGE = Measurements.gnss.__set__, Measurements.range.__set__
+
+
+def imu_sample(t_s: float, accel_b: np.ndarray, gyro_b: np.ndarray) -> ImuSample:
+    """ImuSample(t_s, accel_b, gyro_b), built without the frozen __init__."""
+    msg = _new(ImuSample)
+    _IMU_T(msg, t_s)
+    _IMU_ACCEL(msg, accel_b)
+    _IMU_GYRO(msg, gyro_b)
+    return msg
+
+
+def measurements(
+    imu: ImuSample | None,
+    mag: MagSample | None = None,
+    baro: BaroSample | None = None,
+    gnss: GnssSample | None = None,
+    rng: RangeSample | None = None,
+) -> Measurements:
+    """Measurements(imu, mag, baro, gnss, rng), built without the frozen __init__."""
+    msg = _new(Measurements)
+    _M_IMU(msg, imu)
+    _M_MAG(msg, mag)
+    _M_BARO(msg, baro)
+    _M_GNSS(msg, gnss)
+    _M_RANGE(msg, rng)
+    return msg
+
+
 # --- the sensors ---------------------------------------------------------------------------------
 
 
@@ -199,8 +237,8 @@ class _Sensor:
     """Sampling at a period, interference at the sample tick, stuck-value hold, and the delay line.
 
     Subclasses implement `_measure(t, fx)` (read the truth, advance their noise processes every
-    sample, apply the effects' scale and offset; a list of values, or None if the sensor gives
-    nothing) and `_message(t, values)` (the message, or None).
+    sample, apply the effects' scale and offset; the values as a list or a new array, or None if the
+    sensor gives nothing) and `_message(t, values)` (the message, or None). The IMU overrides `_sample`.
     """
 
     def __init__(self, plant: PlantReadings, timing: Timing) -> None:
@@ -210,16 +248,16 @@ class _Sensor:
         self._itf = timing.itf
         self._itf_lo, self._itf_hi = timing.itf.window_ticks
         self._dt = timing.dt_s
-        self._held: list[float] | None = None
+        self._held: Sequence[float] | None = None
         self._queue: list[tuple[int, object]] = []  # (due tick, message), in sample order
         self._next_due = math.inf
         self._next_sample = 0
         self.next_k = 0  # the first tick at which poll has anything to do
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+    def _measure(self, t: float, fx: Effects | None) -> Sequence[float] | None:
         raise NotImplementedError
 
-    def _message(self, t: float, values: list[float]) -> object | None:
+    def _message(self, t: float, values: Sequence[float]) -> object | None:
         raise NotImplementedError
 
     def _sample(self, k: int) -> tuple[object | None, int]:
@@ -275,7 +313,76 @@ class _Sensor:
         return out
 
 
+@kernel
+def _quantize(x: float, lsb: float) -> float:
+    """x rounded to the ADC step: rint(x/lsb)·lsb (ties to even, as Python's round); lsb 0: x unchanged.
+
+    The + 0.0 turns rint's −0.0 (of x/lsb in (−0.5, 0)) into the +0.0 that the integer round gives.
+    """
+    if lsb > 0.0:
+        return (np.rint(x / lsb) + 0.0) * lsb
+    return x
+
+
+@kernel
+def _imu_clean(
+    noise: np.ndarray,
+    i: int,
+    lsb: np.ndarray,
+    out: np.ndarray,
+    j: int,
+    ax: float,
+    ay: float,
+    az: float,
+    gx: float,
+    gy: float,
+    gz: float,
+) -> None:
+    """out[j] = quantize(truth + noise[i]), outside interference (noise row = bias + white)."""
+    truth = (ax, ay, az, gx, gy, gz)
+    for a in range(6):
+        out[j, a] = _quantize(truth[a] + noise[i, a], lsb[a])
+
+
+@kernel
+def _imu_effects(
+    bias: np.ndarray,
+    white: np.ndarray,
+    i: int,
+    lsb: np.ndarray,
+    fx: np.ndarray,
+    out: np.ndarray,
+    j: int,
+    ax: float,
+    ay: float,
+    az: float,
+    gx: float,
+    gy: float,
+    gz: float,
+) -> None:
+    """out[j] = quantize(truth + offset + bias + scale·white); stuck axes repeat out[j − 1].
+
+    fx packs the effects per axis: offset fx[0:6], scale fx[6:12], stuck fx[12:18] (1.0 = stuck).
+    """
+    truth = (ax, ay, az, gx, gy, gz)
+    for a in range(6):
+        if fx[12 + a] != 0.0:
+            out[j, a] = out[j - 1, a]
+        else:
+            out[j, a] = _quantize(truth[a] + fx[a] + bias[i, a] + fx[6 + a] * white[i, a], lsb[a])
+
+
+_IMU_ROWS = 512  # samples per IMU output block
+
+
 class _Imu(_Sensor):
+    """The 500 Hz path: each reading is computed by a kernel straight into a row of an output block.
+
+    The message's accel_b and gyro_b are views of that row, which is written once and never again
+    (a full block is replaced by a new one, not overwritten), so a delivered sample never changes.
+    Row 0 of a block carries the last reading of the previous one: the value a stuck event repeats.
+    """
+
     def __init__(self, plant: PlantReadings, cfg: ImuConfig, rate_hz: int, seed: int, timing: Timing) -> None:
         super().__init__(plant, timing)
         self._noise = BiasedWhite(
@@ -287,42 +394,70 @@ class _Imu(_Sensor):
             + [random_walk_step(cfg.gyro_bias_random_walk, rate_hz)] * 3,
         )
         # quantization to the ADC LSB (an LSB of 0: not quantized)
-        self._quantized = cfg.accel_lsb > 0.0 and cfg.gyro_lsb > 0.0
-        self._qa, self._qg = cfg.accel_lsb, cfg.gyro_lsb
-        self._next_noise = self._noise.next
-        # the true specific force and rates as one list of 6 floats (a plant may offer it in one call)
+        self._lsb = np.array([cfg.accel_lsb] * 3 + [cfg.gyro_lsb] * 3)
+        # the true specific force and rates as 6 floats (a plant may offer them in one call)
         fast = getattr(plant, "imu_values", None)
         self._truth = fast if fast is not None else self._truth_from_properties
+        self._out = np.empty((_IMU_ROWS + 1, 6))
+        self._halves: list[np.ndarray] = list(self._out.reshape(-1, 3))  # row r: accel 2r, gyro 2r + 1
+        self._j = 1  # the row the next reading goes to
+        self._first_block = True
+        self._direct = self.latency == 0 and not timing.itf.delay_ticks  # the delay line stays empty
 
     def _truth_from_properties(self) -> list[float]:
         p = self._plant
         return p.specific_force_b.tolist() + p.gyro_b.tolist()
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float]:
-        truth = self._truth()
-        e = self._next_noise()
-        qa, qg = self._qa, self._qg
-        if fx is None and self._quantized:  # the common path, unrolled
-            return [
-                round((truth[0] + e[0]) / qa) * qa,
-                round((truth[1] + e[1]) / qa) * qa,
-                round((truth[2] + e[2]) / qa) * qa,
-                round((truth[3] + e[3]) / qg) * qg,
-                round((truth[4] + e[4]) / qg) * qg,
-                round((truth[5] + e[5]) / qg) * qg,
-            ]
-        if fx is None:
-            x = [tr + ei for tr, ei in zip(truth, e, strict=True)]
-        else:
-            o, s = fx.offset, fx.scale
-            bias, white = self._noise.bias_now(), self._noise.white_now()
-            x = [tr + o[i] + bias[i] + s[i] * white[i] for i, tr in enumerate(truth)]
-        a = [round(v / qa) * qa for v in x[:3]] if qa > 0.0 else x[:3]
-        return a + ([round(v / qg) * qg for v in x[3:]] if qg > 0.0 else x[3:])
+    def _next_block(self) -> None:
+        """Start a new output block, carrying the last reading over to its row 0."""
+        out = np.empty((_IMU_ROWS + 1, 6))
+        out[0] = self._out[self._j - 1]
+        self._out = out
+        self._halves = list(out.reshape(-1, 3))
+        self._j = 1
+        self._first_block = False
 
-    def _message(self, t: float, values: list[float]) -> ImuSample:
-        v = np.array(values)
-        return ImuSample(t, v[:3], v[3:])
+    def poll(self, k: int) -> ImuSample | None:
+        """As `_Sensor.poll`; without latency and delay events (the usual IMU) there is no delay line."""
+        if not self._direct:
+            return super().poll(k)
+        if k < self._next_sample:
+            return None
+        period = self.period
+        self._next_sample = self.next_k = k - k % period + period
+        if self._itf_lo <= k < self._itf_hi:  # StreamInterference.covers(k), inlined
+            return self._sample(k)[0]
+        return self._clean(k)
+
+    def _clean(self, k: int) -> ImuSample:
+        """The reading at sample tick k outside interference: truth + bias + white, quantized."""
+        if self._j > _IMU_ROWS:
+            self._next_block()
+        j = self._j
+        noise = self._noise
+        i = noise.advance()  # first: it may draw a new block
+        _imu_clean(noise.total, i, self._lsb, self._out, j, *self._truth())
+        self._j = j + 1
+        h = self._halves
+        return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1])
+
+    def _sample(self, k: int) -> tuple[ImuSample | None, int]:
+        if not self._itf_lo <= k < self._itf_hi:
+            return self._clean(k), 0
+        if self._j > _IMU_ROWS:
+            self._next_block()
+        j = self._j
+        noise = self._noise
+        i = noise.advance()
+        fx = self._itf.effects(k, k * self._dt)
+        if fx.dropped:
+            return None, 0
+        held = j > 1 or not self._first_block  # a reading to repeat exists
+        packed = np.array(fx.offset + fx.scale + (fx.stuck if held else [False] * 6), dtype=np.float64)
+        _imu_effects(noise.bias, noise.white, i, self._lsb, packed, self._out, j, *self._truth())
+        self._j = j + 1
+        h = self._halves
+        return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1]), fx.extra_ticks
 
 
 class _Mag(_Sensor):
@@ -335,18 +470,16 @@ class _Mag(_Sensor):
             rw_step=[random_walk_step(cfg.bias_random_walk, rate_hz)] * 3,
         )
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float]:
-        truth = self._plant.mag_b.tolist()
-        e = self._noise.next()
+    def _measure(self, t: float, fx: Effects | None) -> Sequence[float]:
+        noise = self._noise
+        i = noise.advance()
         if fx is None:
-            return [truth[0] + e[0], truth[1] + e[1], truth[2] + e[2]]
-        bias, white = self._noise.bias_now(), self._noise.white_now()
-        return [
-            x + o + b + s * w for x, o, b, s, w in zip(truth, fx.offset, bias, fx.scale, white, strict=True)
-        ]
+            return self._plant.mag_b + noise.total[i]  # a new array: truth + bias + white per axis
+        truth, bias, white = self._plant.mag_b.tolist(), noise.bias[i].tolist(), noise.white[i].tolist()
+        return [x + o + b + s * w for x, o, b, s, w in zip(truth, fx.offset, bias, fx.scale, white, strict=True)]
 
-    def _message(self, t: float, values: list[float]) -> MagSample:
-        return MagSample(t, np.array(values))
+    def _message(self, t: float, values: Sequence[float]) -> MagSample:
+        return MagSample(t, np.asarray(values, dtype=np.float64))
 
 
 class _Baro(_Sensor):
@@ -356,17 +489,13 @@ class _Baro(_Sensor):
     altitude, which at t = 0 (drift 0) reads the start height.
     """
 
-    def __init__(
-        self, plant: PlantReadings, cfg: BaroConfig, rate_hz: int, seed: int, timing: Timing
-    ) -> None:
+    def __init__(self, plant: PlantReadings, cfg: BaroConfig, rate_hz: int, seed: int, timing: Timing) -> None:
         super().__init__(plant, timing)
         self._site = cfg.site_altitude_m
         self._sigma = cfg.noise_pa
         self._ramp = cfg.drift_ramp_pa_s
         self._white = StandardNormals(stream(seed, "sensor.baro.white"), 1)
-        self._drift = GaussMarkov(
-            stream(seed, "sensor.baro.drift"), [cfg.drift_sigma_pa], cfg.drift_tau_s, rate_hz
-        )
+        self._drift = GaussMarkov(stream(seed, "sensor.baro.drift"), [cfg.drift_sigma_pa], cfg.drift_tau_s, rate_hz)
         self._lsb = cfg.lsb_pa
 
     def _measure(self, t: float, fx: Effects | None) -> list[float]:
@@ -431,9 +560,7 @@ class _Rtk(_Sensor):
 class _Ultrasonic(_Sensor):
     """Range along body −z with σ = sigma_m + sigma_rel·range; no echo or out of window gives nothing."""
 
-    def __init__(
-        self, plant: PlantReadings, cfg: UltrasonicConfig, rate_hz: int, seed: int, timing: Timing
-    ) -> None:
+    def __init__(self, plant: PlantReadings, cfg: UltrasonicConfig, rate_hz: int, seed: int, timing: Timing) -> None:
         super().__init__(plant, timing)
         self._sigma, self._rel = cfg.sigma_m, cfg.sigma_rel
         self._min, self._max = cfg.min_m, cfg.max_m
@@ -511,7 +638,7 @@ class SensorSuite:
         s_imu, s_mag, s_baro, s_rtk, s_range = self._sensors
         imu = s_imu.poll(k) if k >= s_imu.next_k else None
         if k < self._slow_next_k:  # the common tick: none of the slower sensors has anything to do
-            return _EMPTY if imu is None else Measurements(imu)  # type: ignore[arg-type]
+            return _EMPTY if imu is None else measurements(imu)
         mag = s_mag.poll(k) if k >= s_mag.next_k else None
         baro = s_baro.poll(k) if k >= s_baro.next_k else None
         gnss = s_rtk.poll(k) if k >= s_rtk.next_k else None
@@ -519,7 +646,7 @@ class SensorSuite:
         self._slow_next_k = min(s_mag.next_k, s_baro.next_k, s_rtk.next_k, s_range.next_k)
         if imu is None and mag is None and baro is None and gnss is None and rng is None:
             return _EMPTY
-        return Measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
+        return measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
 
     def windows(self) -> list[tuple[str, str, float, float]]:
         """(kind, target, start_s, end_s) of every interference event, for the flight log."""
