@@ -60,10 +60,7 @@ def test_converges_from_level_to_a_tilted_attitude_and_learns_the_gyro_bias() ->
     bias = (0.006, -0.004, 0.003)
     ahrs = Ahrs(SCENE_FIELD, FAST, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
     qs, ws = still(q, 40.0)
-    errs = [
-        angle_between(ahrs.update(imu, mag).quat_wb, q)
-        for imu, mag in imu_stream(qs, ws, SCENE_FIELD, 1, bias)
-    ]
+    errs = [angle_between(ahrs.update(imu, mag).quat_wb, q) for imu, mag in imu_stream(qs, ws, SCENE_FIELD, 1, bias)]
     # THEN it converges (far off at first) to within half a degree, and the bias integral finds the bias
     assert errs[0] > math.radians(20)
     assert max(errs[-2500:]) < math.radians(0.5)
@@ -205,3 +202,81 @@ def test_alignment_waits_for_a_sample_that_shows_gravity() -> None:
     imu, mag = next(imu_stream([q], [np.zeros(3)], SCENE_FIELD, 6))
     est = ahrs.update(ImuSample(DT, imu.accel_b, imu.gyro_b), mag)
     assert angle_between(est.quat_wb, q) < math.radians(3)  # one noisy sample: accel 0.5°, mag 1 %
+
+
+def test_messages_do_not_change_after_later_samples() -> None:
+    # The estimate's arrays and accel_xy_w are slices of one sample's output array: later samples
+    # must not write into them.
+    ahrs = Ahrs(SCENE_FIELD, FAST, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
+    q = np.array(euler_to_quat(0.3, -0.2, 1.0))
+    stream = list(imu_stream(*still(q, 0.1), SCENE_FIELD, 7))
+    est = ahrs.update(*stream[0])
+    xy = ahrs.accel_xy_w()
+    kept = [a.copy() for a in (est.quat_wb, est.euler_rad, est.omega_b, xy)]
+    for imu, mag in stream[1:]:
+        ahrs.update(imu, mag)
+    for a, b in zip((est.quat_wb, est.euler_rad, est.omega_b, xy), kept, strict=True):
+        assert a.tolist() == b.tolist()
+    assert est.quat_wb.shape == (4,) and est.euler_rad.shape == (3,) and est.omega_b.shape == (3,)
+    assert xy.shape == (2,) and isinstance(est.accel_up_mps2, float)
+
+
+def test_fast_message_is_the_constructed_message() -> None:
+    # _message sets AttitudeEstimate's slots directly: it must set every field, as the constructor does.
+    from dataclasses import fields
+
+    from uavctl.estimation.attitude import _message
+    from uavctl.messages import AttitudeEstimate
+
+    names = [f.name for f in fields(AttitudeEstimate)]
+    assert names == ["t_s", "quat_wb", "euler_rad", "omega_b", "accel_up_mps2", "source"]
+    o = np.arange(13.0)
+    fast = _message(1.5, o, -0.25, "ahrs")
+    ref = AttitudeEstimate(1.5, o[0:4], o[4:7], o[7:10], -0.25, "ahrs")
+    assert type(fast) is AttitudeEstimate
+    for name in names:
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert (a.tolist() == b.tolist()) if isinstance(a, np.ndarray) else a == b
+
+
+_KERNEL_RUN = """
+import math, numpy as np
+from uavctl.estimation import Ahrs, AhrsConfig, TruthAttitude
+from uavctl.messages import ImuSample, MagSample, TrueState
+rng = np.random.default_rng(8)
+ahrs = Ahrs((0.21, 0.0, -0.42), AhrsConfig(align_samples=20, ki=1.0, bias_learn_max_err_rad=3.0))
+truth = TruthAttitude()
+out = []
+for k in range(300):
+    f = rng.normal(0.0, 1.5, 3) + (0.5, -0.3, 9.81)
+    imu = ImuSample(k * 0.002, f, rng.normal(0.0, 0.5, 3))
+    mag = MagSample(k * 0.002, rng.normal(0.0, 0.3, 3) + (0.2, 0.0, -0.4)) if k % 10 == 0 else None
+    if k % 7 == 0:
+        ahrs.set_motion_acceleration((math.sin(k), -0.5, 0.0))
+    e = ahrs.update(imu, mag)
+    q = rng.normal(0.0, 1.0, 4)
+    s = TrueState(k * 0.002, f, f, q / np.linalg.norm(q), f, imu.gyro_b, f, 1.0)
+    t = truth.estimate(s)
+    for m, src in ((e, ahrs), (t, truth)):
+        out += m.quat_wb.tolist() + m.euler_rad.tolist() + m.omega_b.tolist() + src.accel_xy_w().tolist()
+        out.append(float(m.accel_up_mps2))
+out += list(ahrs.gyro_bias_rad_s) + ahrs.initial().quat_wb.tolist()
+print(np.array(out).tobytes().hex())
+"""
+
+
+def test_kernels_compiled_and_interpreted_agree() -> None:
+    # The kernels' Python source is the reference: compiled (no fastmath) it gives the same bits.
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent  # this checkout's uavctl
+
+    def run(disable_jit: str) -> str:
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable_jit}
+        cmd = [sys.executable, "-c", _KERNEL_RUN]
+        return subprocess.run(cmd, env=env, cwd=root, capture_output=True, text=True, check=True).stdout
+
+    assert run("0") == run("1")

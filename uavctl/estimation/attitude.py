@@ -5,7 +5,11 @@ The AHRS integrates the bias-corrected gyro; the accelerometer's direction (the 
 rest or in hover points along world up) corrects roll and pitch, the magnetometer corrects yaw
 only (its error is measured about world z, as PX4's attitude_estimator_q does, so a field with a
 vertical component or a disturbed magnetometer cannot tilt the estimate); an integral of the same
-error estimates the gyro bias (Mahony et al., 2008). Pure `math` per call: it runs at the IMU rate.
+error estimates the gyro bias (Mahony et al., 2008).
+
+It runs at the IMU rate, so each sample is one numba kernel call on a float64 state array (`_S_*`
+slots) that writes the estimate into a fresh output array (`_O_*` slots); the message's arrays are
+slices of that array, which nothing writes again. NUMBA_DISABLE_JIT=1 runs the same kernels interpreted.
 """
 
 from __future__ import annotations
@@ -18,6 +22,7 @@ import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
+from uavctl.jit import kernel
 from uavctl.messages import AttitudeEstimate, ImuSample, MagSample, TrueState
 from uavctl.rotations import euler_to_quat, quat_to_euler, rotate, rotate_inv, wrap_pi
 
@@ -49,7 +54,220 @@ class AhrsConfig(Strict):
     """s, step assumed for the first sample (500 Hz IMU); later steps come from the timestamps."""
 
 
-_array = np.array
+# Slots of the AHRS state array (float64, updated in place by the kernels).
+_S_Q = 0  # 0..3: quaternion w, x, y, z, body -> world
+_S_BIAS = 4  # 4..6: integral term, minus the gyro bias, rad/s
+_S_T = 7  # s, time of the last sample
+_S_HAS_T = 8  # 1.0 once a sample has been taken (the first step is dt_s)
+_S_MOTION = 9  # 9..11: m/s^2, world acceleration of the vehicle (aiding)
+_S_MAG = 12  # 12..14: last magnetometer sample, body
+_S_HAS_MAG = 15  # 1.0 once a magnetometer sample is held
+_S_MAG_T = 16  # s, its time (-inf before)
+_S_ALIGN = 17  # 17..23: accelerometer sums, count and gyro sums for the initial (at-rest) alignment
+# configuration (AhrsConfig's fields)
+_S_KP_ACC = 24
+_S_KP_MAG = 25
+_S_KI = 26
+_S_BIAS_LIM = 27
+_S_ERR_MAX = 28
+_S_NORM_TOL = 29
+_S_MAG_HOLD = 30
+_S_G = 31
+_S_DT0 = 32
+_S_HEADING = 33  # rad, heading of the world field's horizontal part
+_S_ALIGN_N = 34  # samples averaged for the alignment
+_S_TWO = 35  # 2.0, the exponent of the squares below (see _mahony_step)
+_N_S = 36
+
+# Slots of an output array: the estimate of one sample.
+_O_Q = 0  # 0..3: quaternion w, x, y, z
+_O_EULER = 4  # 4..6: rad, roll, pitch, yaw
+_O_OMEGA = 7  # 7..9: rad/s, body rates
+_O_ACC_W = 10  # 10..12: m/s^2, world acceleration R·f_b − g·ẑ (12: accel_up)
+_N_O = 13
+
+# The rotation helpers compiled for the kernels (the same source, so the same operations).
+_rotate = kernel(rotate)
+_quat_to_euler = kernel(quat_to_euler)
+
+
+@kernel
+def _wrap_pi(angle: float) -> float:
+    """rotations.wrap_pi for the kernels: numba has no math.fmod; np.fmod is the same (exact) C fmod."""
+    a = np.fmod(angle + math.pi, 2.0 * math.pi)
+    if a <= 0.0:
+        a += 2.0 * math.pi
+    return a - math.pi
+
+
+@kernel
+def _write_estimate(
+    o: np.ndarray,
+    q: tuple[float, float, float, float],
+    omega_b: tuple[float, float, float],
+    f_b: tuple[float, float, float],
+    g: float,
+) -> float:
+    """Write q, its Euler angles, ω and the world acceleration R·f_b − g·ẑ into `o`; return accel_up."""
+    fx, fy, fz = _rotate(q, f_b)
+    roll, pitch, yaw = _quat_to_euler(q[0], q[1], q[2], q[3])
+    o[_O_Q], o[_O_Q + 1], o[_O_Q + 2], o[_O_Q + 3] = q
+    o[_O_EULER], o[_O_EULER + 1], o[_O_EULER + 2] = roll, pitch, yaw
+    o[_O_OMEGA], o[_O_OMEGA + 1], o[_O_OMEGA + 2] = omega_b
+    o[_O_ACC_W], o[_O_ACC_W + 1], o[_O_ACC_W + 2] = fx, fy, fz - g
+    return fz - g
+
+
+@kernel
+def _truth_estimate(o: np.ndarray, quat_wb: np.ndarray, omega_b: np.ndarray, f_b: np.ndarray, g: float) -> float:
+    """`_write_estimate` on the true quaternion, rates and specific force; return accel_up."""
+    q = (quat_wb[0], quat_wb[1], quat_wb[2], quat_wb[3])
+    return _write_estimate(o, q, (omega_b[0], omega_b[1], omega_b[2]), (f_b[0], f_b[1], f_b[2]), g)
+
+
+@kernel
+def _gravity_check(s: np.ndarray, ax: float, ay: float, az: float) -> tuple[bool, float, float, float, float, float]:
+    """Whether f_b shows gravity (|f_b| within the tolerance of |a_w + g·ẑ|), with |f_b|, c = a_w + g·ẑ, |c|."""
+    g = s[_S_G]
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
+    cx, cy, cz = s[_S_MOTION], s[_S_MOTION + 1], s[_S_MOTION + 2]
+    cz += g  # expected specific force in the world: a_w + g·ẑ
+    ref_norm = math.sqrt(cx * cx + cy * cy + cz * cz)
+    seen = norm > 0.0 and abs(norm - ref_norm) <= s[_S_NORM_TOL] * g
+    return seen, norm, cx, cy, cz, ref_norm
+
+
+@kernel
+def _align_step(s: np.ndarray, o: np.ndarray, t_s: float, accel_b: np.ndarray, gyro_b: np.ndarray) -> int:
+    """One sample of the initial alignment: 0 no gravity seen, 1 summed, 2 enough samples summed.
+
+    Below 2 the sample is taken (its time kept) and `o` is the level estimate; at 2 the caller aligns
+    and runs the Mahony step on the same sample.
+    """
+    ax, ay, az = accel_b[0], accel_b[1], accel_b[2]
+    gx, gy, gz = gyro_b[0], gyro_b[1], gyro_b[2]
+    seen = _gravity_check(s, ax, ay, az)[0]
+    if seen:
+        a = _S_ALIGN
+        s[a] += ax
+        s[a + 1] += ay
+        s[a + 2] += az
+        s[a + 3] += 1.0
+        s[a + 4] += gx
+        s[a + 5] += gy
+        s[a + 6] += gz
+        if s[a + 3] >= s[_S_ALIGN_N]:
+            return 2
+    s[_S_T] = t_s
+    s[_S_HAS_T] = 1.0
+    _write_estimate(o, (1.0, 0.0, 0.0, 0.0), (gx, gy, gz), (ax, ay, az), s[_S_G])
+    return 1 if seen else 0
+
+
+@kernel
+def _mahony_step(s: np.ndarray, o: np.ndarray, t_s: float, accel_b: np.ndarray, gyro_b: np.ndarray) -> float:
+    """One Mahony step on the state `s` with this sample; write the estimate into `o`, return accel_up."""
+    ax, ay, az = accel_b[0], accel_b[1], accel_b[2]
+    gx, gy, gz = gyro_b[0], gyro_b[1], gyro_b[2]
+    dt = s[_S_DT0] if s[_S_HAS_T] == 0.0 else t_s - s[_S_T]
+    s[_S_T] = t_s
+    s[_S_HAS_T] = 1.0
+    seen, norm, cx, cy, cz, ref_norm = _gravity_check(s, ax, ay, az)
+    w, x, y, z = s[_S_Q], s[_S_Q + 1], s[_S_Q + 2], s[_S_Q + 3]
+    # World up seen in the body: the third row of R (for the yaw correction below).
+    ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
+    # Direction the accelerometer should read: R^T·(a_w + g·ẑ)/|a_w + g·ẑ| (= û when not accelerating),
+    # R^T = R of the conjugate (negations are exact, so this is rotate_inv).
+    px, py, pz = _rotate((w, -x, -y, -z), (cx / ref_norm, cy / ref_norm, cz / ref_norm))
+    # Unscaled errors: ea from the accelerometer, em from the magnetometer (body frame).
+    ea0 = ea1 = ea2 = em0 = em1 = em2 = 0.0
+    if seen:
+        # ea = â × p̂ rotates the estimate so that p̂ moves toward the measured direction â.
+        inv = 1.0 / norm
+        nx, ny, nz = ax * inv, ay * inv, az * inv
+        ea0, ea1, ea2 = ny * pz - nz * py, nz * px - nx * pz, nx * py - ny * px
+    if s[_S_HAS_MAG] != 0.0 and t_s - s[_S_MAG_T] <= s[_S_MAG_HOLD]:
+        # The magnetometer is slower than the IMU: its last sample is held for mag_hold_s so the
+        # yaw gain is kp_mag whatever the rates. Heading error about world z (reference minus
+        # measured heading), mapped to the body as R^T·(0, 0, δ) = δ·û.
+        hx, hy, _ = _rotate((w, x, y, z), (s[_S_MAG], s[_S_MAG + 1], s[_S_MAG + 2]))
+        if hx != 0.0 or hy != 0.0:
+            d = _wrap_pi(s[_S_HEADING] - math.atan2(hy, hx))
+            em0, em1, em2 = d * ux, d * uy, d * uz
+    ka, km = s[_S_KP_ACC], s[_S_KP_MAG]
+    ex, ey, ez = ka * ea0 + km * em0, ka * ea1 + km * em1, ka * ea2 + km * em2
+    s0, s1, s2 = ea0 + em0, ea1 + em1, ea2 + em2
+    # |s|² with pow(·, 2.0), as CPython's s**2 computes it (libm pow, which differs from s·s in the last
+    # bit for ~0.1 % of values); the exponent is read from the state so LLVM cannot fold pow into s·s.
+    two = s[_S_TWO]
+    e2 = s0**two + s1**two + s2**two
+    ki = s[_S_KI]
+    if ki > 0.0 and dt > 0.0 and e2 <= s[_S_ERR_MAX] ** two:
+        # The integral learns only near convergence: a large initial error would wind it up.
+        # (min(max(v, -lim), lim) written out: the same result for every float, NaN included.)
+        lim, kk = s[_S_BIAS_LIM], ki * dt
+        nlim = -lim
+        for i, si in ((0, s0), (1, s1), (2, s2)):
+            v = s[_S_BIAS + i] + kk * si
+            v = nlim if nlim > v else v
+            s[_S_BIAS + i] = lim if lim < v else v
+    ox, oy, oz = gx + s[_S_BIAS], gy + s[_S_BIAS + 1], gz + s[_S_BIAS + 2]
+    if dt > 0.0:
+        # Exact quaternion step for a constant rate: q ← q ⊗ (cos(|ω|dt/2), sin(|ω|dt/2)·ω/|ω|).
+        rx, ry, rz = ox + ex, oy + ey, oz + ez
+        n = math.sqrt(rx * rx + ry * ry + rz * rz)
+        half = 0.5 * n * dt
+        if n > 1e-12:
+            c, sn = math.cos(half), math.sin(half) / n
+            qx, qy, qz = rx * sn, ry * sn, rz * sn
+            w, x, y, z = (
+                w * c - x * qx - y * qy - z * qz,
+                w * qx + x * c + y * qz - z * qy,
+                w * qy - x * qz + y * c + z * qx,
+                w * qz + x * qy - y * qx + z * c,
+            )
+            inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+            w, x, y, z = w * inv, x * inv, y * inv, z * inv
+    s[_S_Q], s[_S_Q + 1], s[_S_Q + 2], s[_S_Q + 3] = w, x, y, z
+    # f_w = R·f_b; accel_up = f_w,z − g; ZYX Euler angles (quat_to_euler, but NaN stays NaN in the clamp).
+    g = s[_S_G]
+    fx, fy, fz = _rotate((w, x, y, z), (ax, ay, az))
+    sp = 2.0 * (w * y - z * x)
+    o[_O_Q], o[_O_Q + 1], o[_O_Q + 2], o[_O_Q + 3] = w, x, y, z
+    o[_O_EULER] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    o[_O_EULER + 1] = math.asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp)
+    o[_O_EULER + 2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    o[_O_OMEGA], o[_O_OMEGA + 1], o[_O_OMEGA + 2] = ox, oy, oz
+    up = fz - g
+    o[_O_ACC_W], o[_O_ACC_W + 1], o[_O_ACC_W + 2] = fx, fy, up
+    return up
+
+
+# AttitudeEstimate's slot setters. The frozen dataclass's __init__ sets each field through
+# object.__setattr__ (~0.65 us for six); setting the slots directly makes the same object in ~0.35 us
+# (tests/test_ahrs.py checks the fields and the result against the constructor).
+_new = object.__new__
+_set_t = AttitudeEstimate.t_s.__set__  # type: ignore[attr-defined]
+_set_quat = AttitudeEstimate.quat_wb.__set__  # type: ignore[attr-defined]
+_set_euler = AttitudeEstimate.euler_rad.__set__  # type: ignore[attr-defined]
+_set_omega = AttitudeEstimate.omega_b.__set__  # type: ignore[attr-defined]
+_set_up = AttitudeEstimate.accel_up_mps2.__set__  # type: ignore[attr-defined]
+_set_source = AttitudeEstimate.source.__set__  # type: ignore[attr-defined]
+
+
+def _message(t_s: float, o: np.ndarray, accel_up: float, source: str) -> AttitudeEstimate:
+    """The estimate in the output array `o`: its arrays are slices of `o`, which nothing writes again."""
+    m = _new(AttitudeEstimate)
+    _set_t(m, t_s)
+    _set_quat(m, o[_O_Q : _O_Q + 4])
+    _set_euler(m, o[_O_EULER : _O_EULER + 3])
+    _set_omega(m, o[_O_OMEGA : _O_OMEGA + 3])
+    _set_up(m, accel_up)
+    _set_source(m, source)
+    return m
+
+
+_empty = np.empty
 
 
 class Ahrs:
@@ -67,21 +285,33 @@ class Ahrs:
         that shows gravity (level until then) and yaw to the magnetometer sample given with it (yaw 0
         without one).
         """
-        self.config = config or AhrsConfig()
+        cfg = self.config = config or AhrsConfig()
         mx, my, _ = (float(c) for c in magnetic_field_w)
         if math.hypot(mx, my) <= 0.0:
             raise ValueError("magnetic_field_w has no horizontal component: it cannot give yaw")
         self._mag_heading_w = math.atan2(my, mx)
-        self._q = tuple(float(c) for c in initial_quat_wb) if initial_quat_wb is not None else None
-        self._bias = [0.0, 0.0, 0.0]  # integral term: minus the gyro bias, rad/s
-        self._t: float | None = None
-        self._accel_w = (0.0, 0.0, 0.0)
-        self._mag_b: tuple[float, float, float] | None = None  # last magnetometer sample, body
-        self._mag_t = -math.inf
-        self._motion_acc_w = (0.0, 0.0, 0.0)  # m/s^2, world acceleration of the vehicle (aiding)
-        # accelerometer sums, count and gyro sums for the initial (at-rest) alignment
-        self._align_sum = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        self._align_mag: MagSample | None = None
+        s = self._s = np.zeros(_N_S)
+        s[_S_MAG_T] = -math.inf
+        for slot, value in (
+            (_S_KP_ACC, cfg.kp_accel),
+            (_S_KP_MAG, cfg.kp_mag),
+            (_S_KI, cfg.ki),
+            (_S_BIAS_LIM, cfg.bias_limit_rad_s),
+            (_S_ERR_MAX, cfg.bias_learn_max_err_rad),
+            (_S_NORM_TOL, cfg.accel_norm_tol),
+            (_S_MAG_HOLD, cfg.mag_hold_s),
+            (_S_G, cfg.gravity_mps2),
+            (_S_DT0, cfg.dt_s),
+            (_S_HEADING, self._mag_heading_w),
+            (_S_ALIGN_N, cfg.align_samples),
+            (_S_TWO, 2.0),
+        ):
+            s[slot] = value
+        self._aligned = initial_quat_wb is not None
+        if initial_quat_wb is not None:
+            s[_S_Q : _S_Q + 4] = [float(c) for c in initial_quat_wb]
+        self._align_mag: MagSample | None = None  # the magnetometer sample for the alignment's yaw
+        self._out = np.zeros(_N_O)  # the last sample's estimate (accel_xy_w)
 
     def set_motion_acceleration(self, accel_w: Sequence[float]) -> None:
         """World acceleration of the vehicle (m/s², from GNSS-aided velocity), used from now on.
@@ -93,22 +323,28 @@ class Ahrs:
         the expected specific force a_w + g·ẑ instead of g·ẑ.
         """
         ax, ay, az = accel_w
-        self._motion_acc_w = (float(ax), float(ay), float(az))
+        self._s[_S_MOTION : _S_MOTION + 3] = (float(ax), float(ay), float(az))
 
     @property
     def gyro_bias_rad_s(self) -> tuple[float, float, float]:
         """The estimated gyro bias, body frame."""
-        return (-self._bias[0], -self._bias[1], -self._bias[2])
+        b0, b1, b2 = self._s[_S_BIAS : _S_BIAS + 3].tolist()
+        return (-b0, -b1, -b2)
 
     def accel_xy_w(self) -> np.ndarray:
-        """m/s^2, (2,): the world horizontal acceleration of the last sample (R·f_b, x and y)."""
-        return np.array(self._accel_w[:2])
+        """m/s^2, (2,): the world horizontal acceleration of the last sample (R·f_b, x and y).
+
+        A slice of that sample's output array, which nothing writes again.
+        """
+        return self._out[_O_ACC_W : _O_ACC_W + 2]
 
     def initial(self) -> AttitudeEstimate:
         """The estimate before any sample: the initial attitude (level if none was given), at rest."""
-        q = self._q if self._q is not None else (1.0, 0.0, 0.0, 0.0)
+        q = tuple(self._s[_S_Q : _S_Q + 4].tolist()) if self._aligned else (1.0, 0.0, 0.0, 0.0)
         g = self.config.gravity_mps2
-        return _estimate(0.0, q, (0.0, 0.0, 0.0), rotate_inv(q, (0.0, 0.0, g)), g, "ahrs")[0]
+        o = _empty(_N_O)
+        up = _write_estimate(o, q, (0.0, 0.0, 0.0), rotate_inv(q, (0.0, 0.0, g)), g)
+        return _message(0.0, o, up, "ahrs")
 
     def _align(self, ax: float, ay: float, az: float, mag: MagSample | None) -> None:
         """Roll and pitch from the gravity direction f_b = g·(−sinθ, sinφcosθ, cosφcosθ), yaw from mag."""
@@ -119,148 +355,39 @@ class Ahrs:
             q_tilt = euler_to_quat(roll, pitch, 0.0)
             hx, hy, _ = rotate(q_tilt, mag.field_b.tolist())
             yaw = wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
-        self._q = euler_to_quat(roll, pitch, yaw)
+        self._s[_S_Q : _S_Q + 4] = euler_to_quat(roll, pitch, yaw)
+
+    def _alignment(self, imu: ImuSample, mag: MagSample | None, o: np.ndarray) -> bool:
+        """Initial alignment on the mean of the first samples that show gravity; True once aligned.
+
+        MuJoCo's very first sample reads 0, and one sample's noise must not set the starting tilt. The
+        vehicle is at rest then (the flight's hold phase), so the mean gyro reading is its bias, as PX4's
+        start-up gyro calibration takes it. Until aligned, `o` holds the level estimate.
+        """
+        s = self._s
+        state = _align_step(s, o, imu.t_s, imu.accel_b, imu.gyro_b)
+        if state and mag is not None:
+            self._align_mag = mag
+        if state < 2:
+            return False
+        sx, sy, sz, n, bx, by, bz = s[_S_ALIGN : _S_ALIGN + 7].tolist()
+        self._align(sx / n, sy / n, sz / n, self._align_mag)
+        s[_S_BIAS : _S_BIAS + 3] = (-bx / n, -by / n, -bz / n)
+        self._aligned = True
+        return True
 
     def update(self, imu: ImuSample, mag: MagSample | None = None) -> AttitudeEstimate:
-        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new).
-
-        Hot path (500 Hz): `rotate`, `rotate_inv`, `quat_to_euler` and `_estimate` are inlined with
-        the same operations in the same order, so the numbers are bit-identical to calling them.
-        """
-        cfg = self.config
-        ax, ay, az = imu.accel_b.tolist()
-        gx, gy, gz = imu.gyro_b.tolist()
-        t_s = imu.t_s
-        dt = cfg.dt_s if self._t is None else t_s - self._t
-        self._t = t_s
-        g = cfg.gravity_mps2
-        norm = math.sqrt(ax * ax + ay * ay + az * az)
-        cx, cy, cz = self._motion_acc_w
-        cz += g  # expected specific force in the world: a_w + g·ẑ
-        ref_norm = math.sqrt(cx * cx + cy * cy + cz * cz)
-        gravity_seen = norm > 0.0 and abs(norm - ref_norm) <= cfg.accel_norm_tol * g
-        if self._q is None:
-            # Initial alignment on the mean of the first samples that show gravity (MuJoCo's very first
-            # sample reads 0), so that one sample's noise does not set the starting tilt. The vehicle is
-            # at rest then (the flight's hold phase), so the mean gyro reading is its bias, as PX4's
-            # start-up gyro calibration takes it.
-            if gravity_seen:
-                acc = self._align_sum
-                acc[0] += ax
-                acc[1] += ay
-                acc[2] += az
-                acc[3] += 1.0
-                acc[4] += gx
-                acc[5] += gy
-                acc[6] += gz
-                if mag is not None:
-                    self._align_mag = mag
-            if not gravity_seen or self._align_sum[3] < cfg.align_samples:
-                level = (1.0, 0.0, 0.0, 0.0)
-                est, self._accel_w = _estimate(t_s, level, (gx, gy, gz), (ax, ay, az), g, "ahrs")
-                return est
-            sx, sy, sz, n, bx, by, bz = self._align_sum
-            self._align(sx / n, sy / n, sz / n, self._align_mag)
-            self._bias = [-bx / n, -by / n, -bz / n]
-        w, x, y, z = self._q  # type: ignore[misc]
-        # World up seen in the body: the third row of R (for the yaw correction below).
-        ux, uy, uz = 2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)
-        # Direction the accelerometer should read: R^T·(a_w + g·ẑ)/|a_w + g·ẑ| (= û when not accelerating),
-        # rotate_inv inlined (R^T = R of the conjugate; negations are exact).
-        vx, vy, vz = cx / ref_norm, cy / ref_norm, cz / ref_norm
-        px = (1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + w * z) * vy + 2.0 * (x * z - w * y) * vz
-        py = 2.0 * (x * y - w * z) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy + 2.0 * (y * z + w * x) * vz
-        pz = 2.0 * (x * z + w * y) * vx + 2.0 * (y * z - w * x) * vy + (1.0 - 2.0 * (x * x + y * y)) * vz
-        # Unscaled errors: ea from the accelerometer, em from the magnetometer (body frame).
-        ea0 = ea1 = ea2 = em0 = em1 = em2 = 0.0
-        if gravity_seen:
-            # ea = â × p̂ rotates the estimate so that p̂ moves toward the measured direction â.
-            inv = 1.0 / norm
-            nx, ny, nz = ax * inv, ay * inv, az * inv
-            ea0, ea1, ea2 = ny * pz - nz * py, nz * px - nx * pz, nx * py - ny * px
+        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new)."""
+        o = self._out = _empty(_N_O)
+        if not self._aligned and not self._alignment(imu, mag, o):
+            return _message(imu.t_s, o, o.item(_O_ACC_W + 2), "ahrs")
         if mag is not None:
-            mx, my, mz = mag.field_b.tolist()
-            self._mag_b, self._mag_t = (mx, my, mz), mag.t_s
-        mag_b = self._mag_b
-        if mag_b is not None and t_s - self._mag_t <= cfg.mag_hold_s:
-            # The magnetometer is slower than the IMU: its last sample is held for mag_hold_s so the
-            # yaw gain is kp_mag whatever the rates. Heading error about world z (reference minus
-            # measured heading), mapped to the body as R^T·(0, 0, δ) = δ·û. (rotate inlined.)
-            bx, by, bz = mag_b
-            hx = (1.0 - 2.0 * (y * y + z * z)) * bx + 2.0 * (x * y - w * z) * by + 2.0 * (x * z + w * y) * bz
-            hy = 2.0 * (x * y + w * z) * bx + (1.0 - 2.0 * (x * x + z * z)) * by + 2.0 * (y * z - w * x) * bz
-            if hx != 0.0 or hy != 0.0:
-                d = wrap_pi(self._mag_heading_w - math.atan2(hy, hx))
-                em0, em1, em2 = d * ux, d * uy, d * uz
-        ka, km = cfg.kp_accel, cfg.kp_mag
-        ex, ey, ez = ka * ea0 + km * em0, ka * ea1 + km * em1, ka * ea2 + km * em2
-        b = self._bias
-        s0, s1, s2 = ea0 + em0, ea1 + em1, ea2 + em2
-        e2 = s0**2 + s1**2 + s2**2
-        if cfg.ki > 0.0 and dt > 0.0 and e2 <= cfg.bias_learn_max_err_rad**2:
-            # The integral learns only near convergence: a large initial error would wind it up.
-            # (min(max(v, -lim), lim) written out: the same result for every float, NaN included.)
-            lim, kk = cfg.bias_limit_rad_s, cfg.ki * dt
-            nlim = -lim
-            v = b[0] + kk * s0
-            b[0] = lim if lim < (v := nlim if nlim > v else v) else v
-            v = b[1] + kk * s1
-            b[1] = lim if lim < (v := nlim if nlim > v else v) else v
-            v = b[2] + kk * s2
-            b[2] = lim if lim < (v := nlim if nlim > v else v) else v
-        ox, oy, oz = gx + b[0], gy + b[1], gz + b[2]
-        if dt > 0.0:
-            # Exact quaternion step for a constant rate: q ← q ⊗ (cos(|ω|dt/2), sin(|ω|dt/2)·ω/|ω|).
-            rx, ry, rz = ox + ex, oy + ey, oz + ez
-            n = math.sqrt(rx * rx + ry * ry + rz * rz)
-            half = 0.5 * n * dt
-            if n > 1e-12:
-                c, s = math.cos(half), math.sin(half) / n
-                qx, qy, qz = rx * s, ry * s, rz * s
-                w, x, y, z = (
-                    w * c - x * qx - y * qy - z * qz,
-                    w * qx + x * c + y * qz - z * qy,
-                    w * qy - x * qz + y * c + z * qx,
-                    w * qz + x * qy - y * qx + z * c,
-                )
-                inv = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
-                w, x, y, z = w * inv, x * inv, y * inv, z * inv
-        q = self._q = (w, x, y, z)
-        # _estimate inlined: f_w = R·f_b; accel_up = f_w,z − g; quat_to_euler.
-        xx, yy, zz = x * x, y * y, z * z
-        fx = (1.0 - 2.0 * (yy + zz)) * ax + 2.0 * (x * y - w * z) * ay + 2.0 * (x * z + w * y) * az
-        fy = 2.0 * (x * y + w * z) * ax + (1.0 - 2.0 * (xx + zz)) * ay + 2.0 * (y * z - w * x) * az
-        fz = 2.0 * (x * z - w * y) * ax + 2.0 * (y * z + w * x) * ay + (1.0 - 2.0 * (xx + yy)) * az
-        sp = 2.0 * (w * y - z * x)
-        euler = (
-            math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (xx + yy)),
-            math.asin(1.0 if sp > 1.0 else -1.0 if sp < -1.0 else sp),
-            math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (yy + zz)),
-        )
-        up = fz - g
-        self._accel_w = (fx, fy, up)
-        return AttitudeEstimate(t_s, _array(q), _array(euler), _array((ox, oy, oz)), up, "ahrs")
-
-
-def _estimate(
-    t_s: float,
-    q: tuple[float, float, float, float],
-    omega_b: tuple[float, float, float],
-    f_b: tuple[float, float, float],
-    g: float,
-    source: str,
-) -> tuple[AttitudeEstimate, tuple[float, float, float]]:
-    """The estimate, with accel_up = (R·f_b)_z − g, and the world acceleration R·f_b − g·ẑ."""
-    fx, fy, fz = rotate(q, f_b)
-    est = AttitudeEstimate(
-        t_s=t_s,
-        quat_wb=np.array(q),
-        euler_rad=np.array(quat_to_euler(*q)),
-        omega_b=np.array(omega_b),
-        accel_up_mps2=fz - g,
-        source=source,
-    )
-    return est, (fx, fy, fz - g)
+            s = self._s
+            s[_S_MAG : _S_MAG + 3] = mag.field_b
+            s[_S_HAS_MAG] = 1.0
+            s[_S_MAG_T] = mag.t_s
+        up = _mahony_step(self._s, o, imu.t_s, imu.accel_b, imu.gyro_b)
+        return _message(imu.t_s, o, up, "ahrs")
 
 
 def make_ahrs(config: AhrsConfig, magnetic_field_w: Sequence[float]) -> Ahrs:
@@ -276,16 +403,14 @@ class TruthAttitude:
 
     def __init__(self, gravity_mps2: float = 9.81) -> None:
         self._g = gravity_mps2
-        self._accel_w = (0.0, 0.0, 0.0)
+        self._out = np.zeros(_N_O)  # the last state's estimate (accel_xy_w)
 
     def accel_xy_w(self) -> np.ndarray:
-        """m/s^2, (2,): the world horizontal acceleration of the last state."""
-        return np.array(self._accel_w[:2])
+        """m/s^2, (2,): the world horizontal acceleration of the last state (a slice nothing writes again)."""
+        return self._out[_O_ACC_W : _O_ACC_W + 2]
 
     def estimate(self, truth: TrueState) -> AttitudeEstimate:
         """The true attitude, rates and vertical acceleration as an estimate labelled "truth"."""
-        w, x, y, z = truth.quat_wb.tolist()
-        ox, oy, oz = truth.omega_b.tolist()
-        fx, fy, fz = truth.specific_force_b.tolist()
-        est, self._accel_w = _estimate(truth.t_s, (w, x, y, z), (ox, oy, oz), (fx, fy, fz), self._g, "truth")
-        return est
+        o = self._out = _empty(_N_O)
+        up = _truth_estimate(o, truth.quat_wb, truth.omega_b, truth.specific_force_b, self._g)
+        return _message(truth.t_s, o, up, "truth")
