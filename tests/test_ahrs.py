@@ -205,20 +205,19 @@ def test_alignment_waits_for_a_sample_that_shows_gravity() -> None:
 
 
 def test_messages_do_not_change_after_later_samples() -> None:
-    # The estimate's arrays and accel_xy_w are slices of one sample's output array: later samples
-    # must not write into them.
+    # The estimate's arrays are slices of one sample's output array: later samples must not write into them.
     ahrs = Ahrs(SCENE_FIELD, FAST, initial_quat_wb=(1.0, 0.0, 0.0, 0.0))
     q = np.array(euler_to_quat(0.3, -0.2, 1.0))
     stream = list(imu_stream(*still(q, 0.1), SCENE_FIELD, 7))
     est = ahrs.update(*stream[0])
     xy = ahrs.accel_xy_w()
-    kept = [a.copy() for a in (est.quat_wb, est.euler_rad, est.omega_b, xy)]
+    kept = [a.copy() for a in (est.quat_wb, est.euler_rad, est.omega_b)]
     for imu, mag in stream[1:]:
         ahrs.update(imu, mag)
-    for a, b in zip((est.quat_wb, est.euler_rad, est.omega_b, xy), kept, strict=True):
+    for a, b in zip((est.quat_wb, est.euler_rad, est.omega_b), kept, strict=True):
         assert a.tolist() == b.tolist()
     assert est.quat_wb.shape == (4,) and est.euler_rad.shape == (3,) and est.omega_b.shape == (3,)
-    assert xy.shape == (2,) and isinstance(est.accel_up_mps2, float)
+    assert len(xy) == 2 and all(isinstance(v, float) for v in xy) and isinstance(est.accel_up_mps2, float)
 
 
 def test_fast_message_is_the_constructed_message() -> None:
@@ -258,7 +257,7 @@ for k in range(300):
     s = TrueState(k * 0.002, f, f, q / np.linalg.norm(q), f, imu.gyro_b, f, 1.0)
     t = truth.estimate(s)
     for m, src in ((e, ahrs), (t, truth)):
-        out += m.quat_wb.tolist() + m.euler_rad.tolist() + m.omega_b.tolist() + src.accel_xy_w().tolist()
+        out += m.quat_wb.tolist() + m.euler_rad.tolist() + m.omega_b.tolist() + list(src.accel_xy_w())
         out.append(float(m.accel_up_mps2))
 out += list(ahrs.gyro_bias_rad_s) + ahrs.initial().quat_wb.tolist()
 print(np.array(out).tobytes().hex())

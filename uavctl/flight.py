@@ -154,7 +154,8 @@ class Flight:
         hor_est = self.horizontal.estimate()
         pending: list[HeightSample] = []
         pending_gnss = None  # the newest GNSS sample since the last estimator step
-        motion_acc = np.zeros(2)
+        mx = my = 0.0  # m/s², the AHRS's motion acceleration (low-passed d/dt of the horizontal velocity)
+        est_hz = rates.estimator
         acc_up_sum, acc_x_sum, acc_y_sum, acc_n = 0.0, 0.0, 0.0, 0
         collective = plant.hover_thrust_n * 4 if not scn.vehicle.start_on_ground else 0.0
         torque = np.zeros(3)
@@ -212,17 +213,18 @@ class Flight:
                 last_range = h.z_m
             if k % p_est == 0:
                 acc_up = acc_up_sum / acc_n if acc_n else None
-                acc_xy = np.array([acc_x_sum / acc_n, acc_y_sum / acc_n]) if acc_n else None
+                acc_xy = (acc_x_sum / acc_n, acc_y_sum / acc_n) if acc_n else None
                 for est in self.altitude.values():
                     est.step(t, acc_up, pending)
-                v_prev = hor_est.vel_xy_mps
+                vx_prev, vy_prev = hor_est.vel_xy_mps.tolist()
                 hor_est = self.horizontal.step(t, acc_xy, pending_gnss)
                 pending_gnss = None
                 if self.ahrs is not None:
                     # GNSS-aided motion acceleration for the AHRS (d/dt of the filtered velocity, low-passed)
-                    a_xy = (hor_est.vel_xy_mps - v_prev) * rates.estimator
-                    motion_acc += MOTION_ACC_ALPHA * (a_xy - motion_acc)
-                    self.ahrs.set_motion_acceleration((motion_acc[0], motion_acc[1], 0.0))
+                    vx, vy = hor_est.vel_xy_mps.tolist()
+                    mx += MOTION_ACC_ALPHA * ((vx - vx_prev) * est_hz - mx)
+                    my += MOTION_ACC_ALPHA * ((vy - vy_prev) * est_hz - my)
+                    self.ahrs.set_motion_acceleration((mx, my, 0.0))
                 # the labelled "truth" estimator when no estimator closes the loop
                 alt_est = active.estimate() if active is not None else _true_altitude(plant, t, acc_up or 0.0)
                 pending = []
@@ -305,7 +307,7 @@ class Flight:
                     break
             if k == n_ticks:
                 break
-            step = min(base, n_ticks - k)
+            step = base if k + base <= n_ticks else n_ticks - k
             plant.step(step)
             k += step
             if k <= hold_ticks:

@@ -151,10 +151,16 @@ class Plant:
         self._quat = d.sensor("quat").data
         self._vel = d.sensor("linvel").data
         self._range = d.sensor("sonar").data
+        self._sensordata = d.sensordata
+        self._truth_slices = tuple(
+            slice(int(m.sensor(n).adr[0]), int(m.sensor(n).adr[0] + m.sensor(n).dim[0]))
+            for n in ("pos", "linvel", "quat", "gyro", "accel")
+        )
+        self._range_adr = int(m.sensor("sonar").adr[0])
         self._ctrl = d.ctrl  # views kept once: MuJoCo's accessors build a new array object per call
         self._act = d.act
         self._cos_max_tilt = math.cos(self.crash_limits.max_tilt_rad)
-        # accel then gyro, one view when MuJoCo stores them next to each other (for `imu_values`)
+        # accel then gyro, one view when MuJoCo stores them next to each other (for `imu_truth_view`)
         acc_adr, gyro_adr = int(m.sensor("accel").adr[0]), int(m.sensor("gyro").adr[0])
         self._imu_view = d.sensordata[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
         self._ground_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == 0}
@@ -266,10 +272,11 @@ class Plant:
     def range_m(self) -> float:
         return float(self._range[0])
 
-    def imu_values(self) -> list[float]:
-        """specific_force_b then gyro_b as 6 floats in a new list: the IMU's truth in one call (500 Hz)."""
-        v = self._imu_view
-        return v.tolist() if v is not None else self._acc.tolist() + self._gyro.tolist()
+    def imu_truth_view(self) -> np.ndarray | None:
+        """specific_force_b then gyro_b as a live (6,) view of MuJoCo's sensor data, or None when MuJoCo
+        does not store them side by side. It changes as the physics steps: the IMU reads it at its sample
+        tick (one array for its kernel instead of six floats, at 500 Hz); never keep it as a value."""
+        return self._imu_view
 
     @property
     def rotor_thrusts_n(self) -> np.ndarray:
@@ -281,15 +288,19 @@ class Plant:
         return quat_to_euler(w, x, y, z)
 
     def truth(self) -> TrueState:
+        """The true state now. Its arrays are views of one copy of MuJoCo's sensor data (one copy, not five)."""
+        sd = self._sensordata.copy()
+        pos, vel, quat, gyro, acc = (sd[s] for s in self._truth_slices)
+        w, x, y, z = quat.tolist()
         return TrueState(
             float(self.data.time),
-            self._pos.copy(),
-            self._vel.copy(),
-            self._quat.copy(),
-            np.array(self.euler_rad()),
-            self._gyro.copy(),
-            self._acc.copy(),
-            float(self._range[0]),
+            pos,
+            vel,
+            quat,
+            np.array(quat_to_euler(w, x, y, z)),
+            gyro,
+            acc,
+            sd.item(self._range_adr),
         )
 
     # --- outcome -------------------------------------------------------------------------------

@@ -331,15 +331,9 @@ def _imu_clean(
     lsb: np.ndarray,
     out: np.ndarray,
     j: int,
-    ax: float,
-    ay: float,
-    az: float,
-    gx: float,
-    gy: float,
-    gz: float,
+    truth: np.ndarray,
 ) -> None:
     """out[j] = quantize(truth + noise[i]), outside interference (noise row = bias + white)."""
-    truth = (ax, ay, az, gx, gy, gz)
     for a in range(6):
         out[j, a] = _quantize(truth[a] + noise[i, a], lsb[a])
 
@@ -353,18 +347,12 @@ def _imu_effects(
     fx: np.ndarray,
     out: np.ndarray,
     j: int,
-    ax: float,
-    ay: float,
-    az: float,
-    gx: float,
-    gy: float,
-    gz: float,
+    truth: np.ndarray,
 ) -> None:
     """out[j] = quantize(truth + offset + bias + scale·white); stuck axes repeat out[j − 1].
 
     fx packs the effects per axis: offset fx[0:6], scale fx[6:12], stuck fx[12:18] (1.0 = stuck).
     """
-    truth = (ax, ay, az, gx, gy, gz)
     for a in range(6):
         if fx[12 + a] != 0.0:
             out[j, a] = out[j - 1, a]
@@ -395,18 +383,22 @@ class _Imu(_Sensor):
         )
         # quantization to the ADC LSB (an LSB of 0: not quantized)
         self._lsb = np.array([cfg.accel_lsb] * 3 + [cfg.gyro_lsb] * 3)
-        # the true specific force and rates as 6 floats (a plant may offer them in one call)
-        fast = getattr(plant, "imu_values", None)
-        self._truth = fast if fast is not None else self._truth_from_properties
+        # the true specific force and rates as one (6,) array: a live view the plant may offer, else built
+        view = getattr(plant, "imu_truth_view", None)
+        self._view = view() if view is not None else None
         self._out = np.empty((_IMU_ROWS + 1, 6))
         self._halves: list[np.ndarray] = list(self._out.reshape(-1, 3))  # row r: accel 2r, gyro 2r + 1
         self._j = 1  # the row the next reading goes to
         self._first_block = True
         self._direct = self.latency == 0 and not timing.itf.delay_ticks  # the delay line stays empty
 
-    def _truth_from_properties(self) -> list[float]:
+    def _truth(self) -> np.ndarray:
+        """The true specific force then rates, (6,): the plant's live view, or built from its properties."""
+        view = self._view
+        if view is not None:
+            return view
         p = self._plant
-        return p.specific_force_b.tolist() + p.gyro_b.tolist()
+        return np.concatenate((p.specific_force_b, p.gyro_b))
 
     def _next_block(self) -> None:
         """Start a new output block, carrying the last reading over to its row 0."""
@@ -436,7 +428,7 @@ class _Imu(_Sensor):
         j = self._j
         noise = self._noise
         i = noise.advance()  # first: it may draw a new block
-        _imu_clean(noise.total, i, self._lsb, self._out, j, *self._truth())
+        _imu_clean(noise.total, i, self._lsb, self._out, j, self._truth())
         self._j = j + 1
         h = self._halves
         return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1])
@@ -454,7 +446,7 @@ class _Imu(_Sensor):
             return None, 0
         held = j > 1 or not self._first_block  # a reading to repeat exists
         packed = np.array(fx.offset + fx.scale + (fx.stuck if held else [False] * 6), dtype=np.float64)
-        _imu_effects(noise.bias, noise.white, i, self._lsb, packed, self._out, j, *self._truth())
+        _imu_effects(noise.bias, noise.white, i, self._lsb, packed, self._out, j, self._truth())
         self._j = j + 1
         h = self._halves
         return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1]), fx.extra_ticks

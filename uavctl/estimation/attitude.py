@@ -331,12 +331,10 @@ class Ahrs:
         b0, b1, b2 = self._s[_S_BIAS : _S_BIAS + 3].tolist()
         return (-b0, -b1, -b2)
 
-    def accel_xy_w(self) -> np.ndarray:
-        """m/s^2, (2,): the world horizontal acceleration of the last sample (R·f_b, x and y).
-
-        A slice of that sample's output array, which nothing writes again.
-        """
-        return self._out[_O_ACC_W : _O_ACC_W + 2]
+    def accel_xy_w(self) -> tuple[float, float]:
+        """m/s^2: the world horizontal acceleration (x, y) of the last sample (R·f_b)."""
+        o = self._out
+        return o.item(_O_ACC_W), o.item(_O_ACC_W + 1)
 
     def initial(self) -> AttitudeEstimate:
         """The estimate before any sample: the initial attitude (level if none was given), at rest."""
@@ -405,9 +403,10 @@ class TruthAttitude:
         self._g = gravity_mps2
         self._out = np.zeros(_N_O)  # the last state's estimate (accel_xy_w)
 
-    def accel_xy_w(self) -> np.ndarray:
-        """m/s^2, (2,): the world horizontal acceleration of the last state (a slice nothing writes again)."""
-        return self._out[_O_ACC_W : _O_ACC_W + 2]
+    def accel_xy_w(self) -> tuple[float, float]:
+        """m/s^2: the world horizontal acceleration (x, y) of the last state."""
+        o = self._out
+        return o.item(_O_ACC_W), o.item(_O_ACC_W + 1)
 
     def estimate(self, truth: TrueState) -> AttitudeEstimate:
         """The true attitude, rates and vertical acceleration as an estimate labelled "truth"."""

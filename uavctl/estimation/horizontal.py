@@ -124,12 +124,14 @@ class HorizontalEstimator:
         s[3] = ppv - k0 * m1
         s[4] = pvv - k1 * m1
 
-    def step(self, t_s: float, accel_xy_w: np.ndarray | None, gnss: GnssSample | None) -> HorizontalEstimate:
+    def step(
+        self, t_s: float, accel_xy_w: tuple[float, float] | None, gnss: GnssSample | None
+    ) -> HorizontalEstimate:
         """Predict to t_s with the acceleration (zero if None), then fuse the GNSS position if given."""
         sx, sy = self._ax, self._ay
         if self._t is not None and t_s > self._t:
             dt = t_s - self._t
-            axw, ayw = (0.0, 0.0) if accel_xy_w is None else accel_xy_w.tolist()[:2]
+            axw, ayw = (0.0, 0.0) if accel_xy_w is None else (float(accel_xy_w[0]), float(accel_xy_w[1]))
             self._predict(dt, axw, ayw)
         self._t = t_s
         if gnss is not None and gnss.fix != "none":
