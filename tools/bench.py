@@ -2,7 +2,7 @@
 
 The full stack is the default scenario machinery at 1 kHz physics: all sensors and interference, the
 AHRS, the altitude EKF (plus the complementary and raw estimators it is compared with), ADRC attitude,
-the height cascade, the mixer and logging. Prints min and median over repeats and their ratio. The
+the height cascade, the mixer and logging. Prints min, median and max over repeats and the ratio. The
 first flight of the process is flown untimed: it loads the numba kernels from the on-disk cache (or
 compiles them, the first time on a machine).
 
@@ -51,17 +51,21 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
     scn = load_scenario(args.scenario)
-    raw = [raw_rtf(scn.vehicle.model, 10.0) for _ in range(args.repeats)]
     # One untimed flight first: the process loads (or, the first time ever, compiles) the numba kernels.
     warm_up = stack_rtf(args.scenario, args.controller)
-    full = [stack_rtf(args.scenario, args.controller) for _ in range(args.repeats)]
+    # Raw and full runs alternate, so that a change in the machine's speed (it is shared) hits both alike.
+    raw, full = [], []
+    for _ in range(args.repeats):
+        raw.append(raw_rtf(scn.vehicle.model, 10.0))
+        full.append(stack_rtf(args.scenario, args.controller))
+    ratios = [f / r for f, r in zip(full, raw, strict=True)]
     print(f"scenario {scn.name} ({scn.duration_s:g} s simulated), controller {args.controller}, "
           f"physics {scn.rates_hz.physics} Hz, {args.repeats} repeats")
-    print(f"raw mj_step   real-time factor: min {min(raw):7.1f}x  median {statistics.median(raw):7.1f}x")
-    print(f"full stack    real-time factor: min {min(full):7.1f}x  median {statistics.median(full):7.1f}x")
-    print(f"ratio full/raw (median): {statistics.median(full) / statistics.median(raw):.3f}")
+    for name, v in (("raw mj_step", raw), ("full stack", full)):
+        med = statistics.median(v)
+        print(f"{name:13s} real-time factor: min {min(v):7.1f}x  median {med:7.1f}x  max {max(v):7.1f}x")
+    print(f"ratio full/raw (median of the pairs): {statistics.median(ratios):.3f}")
     print(f"(first flight in this process, untimed above: {warm_up:.1f}x, including loading the compiled kernels)")
-
 
 if __name__ == "__main__":
     main()

@@ -30,7 +30,7 @@ from uavctl.estimation import heights, make_altitude_estimators
 from uavctl.estimation.attitude import TruthAttitude, make_ahrs
 from uavctl.estimation.horizontal import HorizontalEstimator
 from uavctl.flightlog import HEIGHT_SOURCES, FlightLog, Step, Window
-from uavctl.messages import AltitudeEstimate, HeightSample, TrueState
+from uavctl.messages import AltitudeEstimate, HeightSample
 from uavctl.plant import CrashLimits, Plant
 from uavctl.scenario import Scenario, altitude_at, attitude_schedule
 from uavctl.sensors import SensorSuite
@@ -261,11 +261,12 @@ class Flight:
             # 5. log, outcome
             if k % p_log == 0:
                 truth = plant.truth()
-                # one row in SERIES_SHAPES order (uavctl/flightlog.py)
+                pos, vel = truth.pos_w.tolist(), truth.vel_w.tolist()
+                # one row in SERIES_SHAPES order (uavctl/flightlog.py); floats, not numpy scalars (cheaper)
                 table[row] = [
                     t,
-                    *truth.pos_w.tolist(),
-                    *truth.vel_w.tolist(),
+                    *pos,
+                    *vel,
                     *truth.euler_rad.tolist(),
                     *truth.omega_b.tolist(),
                     *truth.quat_wb.tolist(),
@@ -286,10 +287,10 @@ class Flight:
                     sp_xy[0],
                     sp_xy[1],
                     z_sp,
-                    *sp_euler,
+                    *sp_euler.tolist(),
                     collective,
-                    *torque,
-                    *thrusts,
+                    *torque.tolist(),
+                    *thrusts.tolist(),
                     *plant.rotor_thrusts_n.tolist(),
                 ]
                 last_baro = last_gnss = last_range = math.nan
@@ -300,7 +301,7 @@ class Flight:
                 if sink is not None and (row - sent) * p_log * dt >= 0.1:
                     sink(sent, row)
                     sent = row
-                outcome = self._outcome(truth, start_xyz) if flying else None
+                outcome = self._outcome(pos, vel, start_xyz) if flying else None
                 if outcome is not None:
                     log.outcome, log.outcome_cause = outcome
                     log.outcome_time_s = t
@@ -317,10 +318,12 @@ class Flight:
         log.trim()
         return log
 
-    def _outcome(self, truth: TrueState, start: tuple[float, float, float]) -> tuple[str, str] | None:
-        """("crashed" | "diverged", cause) when the flight has ended badly, else None."""
-        px, py, pz = truth.pos_w.tolist()
-        vx, vy, vz = truth.vel_w.tolist()
+    def _outcome(
+        self, pos: list[float], vel: list[float], start: tuple[float, float, float]
+    ) -> tuple[str, str] | None:
+        """("crashed" | "diverged", cause) when the flight has ended badly, else None (true position, velocity)."""
+        px, py, pz = pos
+        vx, vy, vz = vel
         if not all(map(math.isfinite, (px, py, pz, vx, vy, vz))):
             return "diverged", "non-finite state"
         sx, sy, sz = start

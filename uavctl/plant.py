@@ -290,16 +290,17 @@ class Plant:
     def truth(self) -> TrueState:
         """The true state now. Its arrays are views of one copy of MuJoCo's sensor data (one copy, not five)."""
         sd = self._sensordata.copy()
-        pos, vel, quat, gyro, acc = (sd[s] for s in self._truth_slices)
+        s_pos, s_vel, s_quat, s_gyro, s_acc = self._truth_slices
+        quat = sd[s_quat]
         w, x, y, z = quat.tolist()
         return TrueState(
             float(self.data.time),
-            pos,
-            vel,
+            sd[s_pos],
+            sd[s_vel],
             quat,
             np.array(quat_to_euler(w, x, y, z)),
-            gyro,
-            acc,
+            sd[s_gyro],
+            sd[s_acc],
             sd.item(self._range_adr),
         )
 
