@@ -172,21 +172,26 @@ class Flight:
         last_baro = last_gnss = last_range = math.nan
         last_fix = 0
         row = 0
+        # the 500 Hz calls, bound once (an attribute lookup per call adds up at this rate)
+        poll, disturb = self.sensors.poll, self.disturbances.apply
+        ahrs_update = self.ahrs.update if self.ahrs is not None else None
+        control, mixer = self.attitude_ctrl.update, self.mixer
+        apply, step_physics = plant.apply, plant.step
 
         k = 0
         while k <= n_ticks:
             t = k * dt
             # 1. sensors (+ interference) and physical disturbances
-            meas = self.sensors.poll(k)
+            meas = poll(k)
             flying = k >= hold_ticks  # before that the vehicle is held while the estimators align
             if flying:
                 # Not while held: the pinned vehicle's accelerometer must read rest (the holding hand
                 # would cancel the wind), or the at-rest alignment learns the wind as a sensor bias.
-                self.disturbances.apply(plant, k)
+                disturb(plant, k)
             # 2. estimators
             new_attitude = False
-            if meas.imu is not None and self.ahrs is not None:
-                att_est = self.ahrs.update(meas.imu, meas.mag)
+            if meas.imu is not None and ahrs_update is not None:
+                att_est = ahrs_update(meas.imu, meas.mag)
                 new_attitude = True
             elif self.ahrs is None and k % p_imu == 0:
                 att_est = self.truth_attitude.estimate(plant.truth())
@@ -251,13 +256,13 @@ class Flight:
                 collective = self.height_ctrl.update(z_sp, alt_est, e[0], e[1])
             # 4. attitude loop and mixer
             if flying and k % p_att == 0:
-                torque = self.attitude_ctrl.update(sp_euler, att_est)
+                torque = control(sp_euler, att_est)
                 if feed_back is not None:  # observer-based controllers are told the torque after saturation
-                    thrusts, applied = self.mixer.mix_with_applied(collective, torque)
+                    thrusts, applied = mixer.mix_with_applied(collective, torque)
                     feed_back(applied)
                 else:
-                    thrusts = self.mixer.mix(collective, torque)
-                plant.apply(thrusts)
+                    thrusts = mixer.mix(collective, torque)
+                apply(thrusts)
             # 5. log, outcome
             if k % p_log == 0:
                 truth = plant.truth()
@@ -309,7 +314,7 @@ class Flight:
             if k == n_ticks:
                 break
             step = base if k + base <= n_ticks else n_ticks - k
-            plant.step(step)
+            step_physics(step)
             k += step
             if k <= hold_ticks:
                 plant.hold()
