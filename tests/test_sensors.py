@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from uavctl.config import RatesConfig
 from uavctl.interference import RtkFixLoss
-from uavctl.messages import ImuSample, Measurements, RangeSample
+from uavctl.messages import BaroSample, GnssSample, ImuSample, MagSample, Measurements, RangeSample
 from uavctl.plant import Plant
 from uavctl.sensors import (
     BaroConfig,
@@ -26,10 +26,14 @@ from uavctl.sensors import (
     SensorsConfig,
     SensorSuite,
     UltrasonicConfig,
+    baro_sample,
+    gnss_sample,
     imu_sample,
     isa_altitude_m,
     isa_pressure_pa,
+    mag_sample,
     measurements,
+    range_sample,
 )
 
 TRUTH = {
@@ -432,6 +436,14 @@ def test_fast_message_constructors_build_the_same_messages():
     assert measurements(None, None, None, None, RangeSample(0.5, 1.0)) == Measurements(range=RangeSample(0.5, 1.0))
     assert {f.name for f in dataclasses.fields(Measurements)} == {"imu", "mag", "baro", "gnss", "range"}
     assert {f.name for f in dataclasses.fields(ImuSample)} == {"t_s", "accel_b", "gyro_b"}
+    assert key(mag_sample(0.5, a)) == key(MagSample(0.5, a))
+    assert baro_sample(0.5, 2.0) == BaroSample(0.5, 2.0)
+    assert key(gnss_sample(0.5, a, "gnss", 1.0, 1.5)) == key(GnssSample(0.5, a, "gnss", 1.0, 1.5))
+    assert range_sample(0.5, 1.0) == RangeSample(0.5, 1.0)
+    assert {f.name for f in dataclasses.fields(MagSample)} == {"t_s", "field_b"}
+    assert {f.name for f in dataclasses.fields(BaroSample)} == {"t_s", "height_m"}
+    assert {f.name for f in dataclasses.fields(GnssSample)} == {"t_s", "pos_w", "fix", "sigma_h_m", "sigma_v_m"}
+    assert {f.name for f in dataclasses.fields(RangeSample)} == {"t_s", "range_m"}
 
 
 def test_delivered_imu_samples_never_change_over_several_output_blocks():
@@ -455,6 +467,8 @@ events = TypeAdapter(list[InterferenceEvent]).validate_python([
     {"kind": "outliers", "target": "accel", "probability": 0.2, "size": 1.0, "start_s": 0.2, "duration_s": 0.6},
     {"kind": "stuck", "target": "gyro", "start_s": 0.5, "duration_s": 0.2},
     {"kind": "bias", "target": "accel", "step": 0.3, "ramp": 0.1, "start_s": 0.4, "duration_s": 0.3},
+    {"kind": "noise", "target": "baro", "factor": 4.0, "start_s": 0.3, "duration_s": 0.5},
+    {"kind": "outliers", "target": "baro", "probability": 0.2, "size": 6.0, "start_s": 0.2, "duration_s": 0.6},
 ])
 suite = SensorSuite(FakePlant(), SensorsConfig(), RatesConfig(), events, 7)
 print(hashlib.sha256(repr(_fingerprint(collect(suite, 1.5))).encode()).hexdigest())
@@ -462,7 +476,7 @@ print(hashlib.sha256(repr(_fingerprint(collect(suite, 1.5))).encode()).hexdigest
 
 
 def test_compiled_and_interpreted_kernels_give_the_same_samples():
-    """The IMU kernels (clean and under interference, across output blocks) match NUMBA_DISABLE_JIT=1."""
+    """The IMU and baro kernels (clean and under interference, across output blocks) match NUMBA_DISABLE_JIT=1."""
     tests = str(Path(__file__).resolve().parent)
 
     def run(disable: str) -> str:

@@ -9,7 +9,7 @@ sensors' compiled kernels; the other processes hand out rows of plain Python flo
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -52,10 +52,11 @@ class BiasedWhite:
     with w, v independent standard normals. A reading is truth + bias_n + white_n.
 
     The current block is held as float64 arrays (`total` = bias + white, `bias`, `white`, one row per
-    sample) for the sensors' kernels; `advance` gives the row of the next sample.
+    sample) for the sensors' kernels; `advance()` gives the row of the next sample (drawing a block when
+    needed): it is a generator's own __next__, one C call per sample.
     """
 
-    __slots__ = ("_i", "_n", "_next_bias", "_rng", "_rw", "_sizes", "_white_sigma", "bias", "total", "white")
+    __slots__ = ("_n", "_next_bias", "_rng", "_rw", "_white_sigma", "advance", "bias", "total", "white")
 
     def __init__(
         self,
@@ -72,28 +73,23 @@ class BiasedWhite:
         self.bias = np.empty((0, self._n))
         self.white = np.empty((0, self._n))
         self.total = np.empty((0, self._n))
-        self._i = 0
-        self._sizes = _block_sizes()
+        self.advance: Callable[[], int] = self._rows().__next__
 
-    def _refill(self) -> None:
+    def _rows(self) -> Iterator[int]:
+        """The row indices of the samples, drawing each block as its first sample comes."""
+        for size in _block_sizes():
+            self._refill(size)
+            yield from range(size)
+
+    def _refill(self, size: int) -> None:
         n = self._n
-        w = self._rng.standard_normal((next(self._sizes), 2 * n))
+        w = self._rng.standard_normal((size, 2 * n))
         incr = w[:, n:] * self._rw
         csum = np.cumsum(incr, axis=0)
         self.bias = self._next_bias + csum - incr  # exclusive cumulative sum: sample j has the steps before j
         self._next_bias = self._next_bias + csum[-1]
         self.white = w[:, :n] * self._white_sigma
         self.total = self.bias + self.white
-        self._i = 0
-
-    def advance(self) -> int:
-        """Advance to the next sample; its row in `total`, `bias` and `white` (drawing a block when needed)."""
-        i = self._i
-        if i >= len(self.total):
-            self._refill()
-            i = 0
-        self._i = i + 1
-        return i
 
 
 @kernel
@@ -110,10 +106,10 @@ class GaussMarkov:
 
     x_{n+1} = φ·x_n + σ·√(1 − φ²)·w_n with φ = exp(−Δt/τ): stationary variance σ², correlation
     time τ. `start` "zero" begins at x_0 = 0 (a drift since power-on calibration: Var = σ²(1 − φ^{2n}));
-    "stationary" draws x_0 ~ N(0, σ²).
+    "stationary" draws x_0 ~ N(0, σ²). `next()` gives the process value at the next sample.
     """
 
-    __slots__ = ("_i", "_phi", "_rng", "_rows", "_scale", "_sizes", "_x")
+    __slots__ = ("_phi", "_rng", "_scale", "_x", "next")
 
     def __init__(
         self,
@@ -130,64 +126,42 @@ class GaussMarkov:
         self._scale = np.array([s * math.sqrt(1.0 - self._phi**2) for s in sigma])
         x0 = rng.standard_normal(len(sigma)) * np.asarray(sigma, dtype=float)
         self._x = x0 if start == "stationary" else np.zeros(len(sigma))  # the next row's value
-        self._rows: list[list[float]] = []
-        self._i = 0
-        self._sizes = _block_sizes()
+        self.next: Callable[[], list[float]] = self._rows().__next__  # one C call per sample
 
-    def _refill(self) -> None:
-        w = self._rng.standard_normal((next(self._sizes), len(self._scale)))
-        rows = np.empty_like(w)
-        _ar1_block(self._x, self._phi, self._scale, w, rows)
-        self._rows = rows.tolist()
-        self._i = 0
+    def _rows(self) -> Iterator[list[float]]:
+        for size in _block_sizes():
+            w = self._rng.standard_normal((size, len(self._scale)))
+            rows = np.empty_like(w)
+            _ar1_block(self._x, self._phi, self._scale, w, rows)
+            yield from rows.tolist()
 
-    def next(self) -> list[float]:
-        """The process value at the next sample."""
-        if self._i >= len(self._rows):
-            self._refill()
-        i = self._i
-        self._i = i + 1
-        return self._rows[i]
+
+def _row_blocks(draw: Callable[[tuple[int, int]], np.ndarray], n: int) -> Iterator[list[float]]:
+    """Rows of width n from blocks `draw((size, n))` of the sizes `_block_sizes` gives."""
+    for size in _block_sizes():
+        yield from draw((size, n)).tolist()
 
 
 class StandardNormals:
-    """Standard normal rows of width n, pre-drawn in blocks (for noise whose σ depends on the reading)."""
+    """Standard normal rows of width n, pre-drawn in blocks (for noise whose σ depends on the reading).
 
-    __slots__ = ("_i", "_n", "_rng", "_rows", "_sizes")
+    `next()` gives the next row: the block generator's own __next__, one C call per sample.
+    """
+
+    __slots__ = ("next",)
 
     def __init__(self, rng: np.random.Generator, n: int) -> None:
-        self._rng = rng
-        self._n = n
-        self._rows: list[list[float]] = []
-        self._i = 0
-        self._sizes = _block_sizes()
-
-    def next(self) -> list[float]:
-        if self._i >= len(self._rows):
-            self._rows = self._rng.standard_normal((next(self._sizes), self._n)).tolist()
-            self._i = 0
-        i = self._i
-        self._i = i + 1
-        return self._rows[i]
+        self.next: Callable[[], list[float]] = _row_blocks(rng.standard_normal, n).__next__
 
 
 class Uniforms:
     """Uniform [0, 1) rows of width n, pre-drawn in blocks (`Generator.random` gives the same numbers
-    drawn in one call or in many, so a block is the sequence of per-sample draws)."""
+    drawn in one call or in many, so a block is the sequence of per-sample draws).
 
-    __slots__ = ("_i", "_n", "_rng", "_rows", "_sizes")
+    `next()` gives the next row: the block generator's own __next__, one C call per sample.
+    """
+
+    __slots__ = ("next",)
 
     def __init__(self, rng: np.random.Generator, n: int) -> None:
-        self._rng = rng
-        self._n = n
-        self._rows: list[list[float]] = []
-        self._i = 0
-        self._sizes = _block_sizes()
-
-    def next(self) -> list[float]:
-        if self._i >= len(self._rows):
-            self._rows = self._rng.random((next(self._sizes), self._n)).tolist()
-            self._i = 0
-        i = self._i
-        self._i = i + 1
-        return self._rows[i]
+        self.next: Callable[[], list[float]] = _row_blocks(rng.random, n).__next__

@@ -8,7 +8,9 @@ tick k. Only this module and the plant read the true state.
 
 Hot path: `poll` runs at up to 500 Hz, so every noise process is pre-drawn in blocks
 (uavctl/noise.py), the IMU reading is one compiled kernel writing into a preallocated block (the
-slower sensors do their math on Python floats), and no pydantic object is touched.
+slower sensors do their math on Python floats, the barometer's pressure math in one kernel), a sensor
+without latency or delay events skips the delay line, messages are built by setting their slots, and
+no pydantic object is touched.
 """
 
 from __future__ import annotations
@@ -174,22 +176,50 @@ ISA_LAPSE_K_M = 0.0065  # troposphere lapse rate
 ISA_EXP = G0 * 0.0289644 / (8.31447 * ISA_LAPSE_K_M)  # g0·M/(R·L) = 5.2559
 
 
+@kernel
 def isa_pressure_pa(alt_m: float) -> float:
     """ISA troposphere: p = p0·(1 − L·h/T0)^(g0·M/(R·L)), h above mean sea level."""
     return ISA_P0_PA * (1.0 - ISA_LAPSE_K_M * alt_m / ISA_T0_K) ** ISA_EXP
 
 
+@kernel
 def isa_altitude_m(p_pa: float) -> float:
     """Inverse of isa_pressure_pa: h = (T0/L)·(1 − (p/p0)^(1/exp))."""
     return ISA_T0_K / ISA_LAPSE_K_M * (1.0 - (p_pa / ISA_P0_PA) ** (1.0 / ISA_EXP))
 
 
-# --- messages on the 500 Hz path -----------------------------------------------------------------
-# A frozen dataclass's __init__ sets each field through object.__setattr__ (~0.1 us a field). These two
+@kernel
+def _quantize(x: float, lsb: float) -> float:
+    """x rounded to the ADC step: rint(x/lsb)·lsb (ties to even, as Python's round); lsb 0: x unchanged.
+
+    The + 0.0 turns rint's −0.0 (of x/lsb in (−0.5, 0)) into the +0.0 that the integer round gives.
+    """
+    if lsb > 0.0:
+        return (np.rint(x / lsb) + 0.0) * lsb
+    return x
+
+
+@kernel
+def _baro_height(z: float, w: float, drift: float, site: float, lsb: float) -> float:
+    """The barometer's height for true height z: p = P_isa(z + site) + drift + w (Pa), quantized to
+    the LSB, then h = H_isa(p) − site (one kernel: the pressure math of a sample in one call).
+
+    float(): a no-op compiled; interpreted (NUMBA_DISABLE_JIT=1) it turns np.rint's np.float64 back into a float.
+    """
+    return float(isa_altitude_m(_quantize(isa_pressure_pa(z + site) + drift + w, lsb)) - site)
+
+
+# --- message builders ----------------------------------------------------------------------------
+# A frozen dataclass's __init__ sets each field through object.__setattr__ (~0.1 us a field). These
 # build the same objects by setting the slots directly, about twice as fast (no other __init__ logic
 # is skipped: the messages have no __post_init__; tests/test_sensors.py checks they equal the originals).
 _new = object.__new__
 _IMU_T, _IMU_ACCEL, _IMU_GYRO = ImuSample.t_s.__set__, ImuSample.accel_b.__set__, ImuSample.gyro_b.__set__
+_MAG_T, _MAG_FIELD = MagSample.t_s.__set__, MagSample.field_b.__set__
+_BARO_T, _BARO_H = BaroSample.t_s.__set__, BaroSample.height_m.__set__
+_GNSS_T, _GNSS_POS, _GNSS_FIX = GnssSample.t_s.__set__, GnssSample.pos_w.__set__, GnssSample.fix.__set__
+_GNSS_SH, _GNSS_SV = GnssSample.sigma_h_m.__set__, GnssSample.sigma_v_m.__set__
+_RANGE_T, _RANGE_R = RangeSample.t_s.__set__, RangeSample.range_m.__set__
 _M_IMU, _M_MAG, _M_BARO = Measurements.imu.__set__, Measurements.mag.__set__, Measurements.baro.__set__
 _M_GNSS, _M_RANGE = Measurements.gnss.__set__, Measurements.range.__set__
 
@@ -200,6 +230,41 @@ def imu_sample(t_s: float, accel_b: np.ndarray, gyro_b: np.ndarray) -> ImuSample
     _IMU_T(msg, t_s)
     _IMU_ACCEL(msg, accel_b)
     _IMU_GYRO(msg, gyro_b)
+    return msg
+
+
+def mag_sample(t_s: float, field_b: np.ndarray) -> MagSample:
+    """MagSample(t_s, field_b), built without the frozen __init__."""
+    msg = _new(MagSample)
+    _MAG_T(msg, t_s)
+    _MAG_FIELD(msg, field_b)
+    return msg
+
+
+def baro_sample(t_s: float, height_m: float) -> BaroSample:
+    """BaroSample(t_s, height_m), built without the frozen __init__."""
+    msg = _new(BaroSample)
+    _BARO_T(msg, t_s)
+    _BARO_H(msg, height_m)
+    return msg
+
+
+def gnss_sample(t_s: float, pos_w: np.ndarray, fix: str, sigma_h_m: float, sigma_v_m: float) -> GnssSample:
+    """GnssSample(t_s, pos_w, fix, sigma_h_m, sigma_v_m), built without the frozen __init__."""
+    msg = _new(GnssSample)
+    _GNSS_T(msg, t_s)
+    _GNSS_POS(msg, pos_w)
+    _GNSS_FIX(msg, fix)
+    _GNSS_SH(msg, sigma_h_m)
+    _GNSS_SV(msg, sigma_v_m)
+    return msg
+
+
+def range_sample(t_s: float, range_m: float) -> RangeSample:
+    """RangeSample(t_s, range_m), built without the frozen __init__."""
+    msg = _new(RangeSample)
+    _RANGE_T(msg, t_s)
+    _RANGE_R(msg, range_m)
     return msg
 
 
@@ -236,9 +301,10 @@ class Timing:
 class _Sensor:
     """Sampling at a period, interference at the sample tick, stuck-value hold, and the delay line.
 
-    Subclasses implement `_measure(t, fx)` (read the truth, advance their noise processes every
-    sample, apply the effects' scale and offset; the values as a list or a new array, or None if the
-    sensor gives nothing) and `_message(t, values)` (the message, or None). The IMU overrides `_sample`.
+    Subclasses implement `_clean(k)` (the message of sample tick k outside interference, or None if
+    the sensor gives nothing; it records its values in `_held`), `_measure(t, fx)` (the values under
+    the effects fx, or None) and `_message(t, values)` (the message, or None). Each advances the
+    sensor's noise processes once per sample. The IMU overrides `_disturbed`.
     """
 
     def __init__(self, plant: PlantReadings, timing: Timing) -> None:
@@ -253,21 +319,27 @@ class _Sensor:
         self._next_due = math.inf
         self._next_sample = 0
         self.next_k = 0  # the first tick at which poll has anything to do
+        if self.latency == 0 and not timing.itf.delay_ticks:  # the delay line would stay empty: skip it
+            self.poll = self._poll_direct  # type: ignore[method-assign]
 
-    def _measure(self, t: float, fx: Effects | None) -> Sequence[float] | None:
+    def _clean(self, k: int) -> object | None:
+        raise NotImplementedError
+
+    def _measure(self, t: float, fx: Effects) -> Sequence[float] | None:
         raise NotImplementedError
 
     def _message(self, t: float, values: Sequence[float]) -> object | None:
         raise NotImplementedError
 
     def _sample(self, k: int) -> tuple[object | None, int]:
-        t = k * self._dt
+        """The message of sample tick k (or None) and its extra delay in ticks."""
         if not self._itf_lo <= k < self._itf_hi:  # StreamInterference.covers(k), inlined
-            values = self._measure(t, None)
-            if values is None:
-                return None, 0
-            self._held = values
-            return self._message(t, values), 0
+            return self._clean(k), 0
+        return self._disturbed(k)
+
+    def _disturbed(self, k: int) -> tuple[object | None, int]:
+        """`_sample` inside the interference window: the effects, then the stuck-value hold and dropout."""
+        t = k * self._dt
         fx = self._itf.effects(k, t)
         values = self._measure(t, fx)
         held = self._held
@@ -281,6 +353,16 @@ class _Sensor:
         self._held = values
         return self._message(t, values), fx.extra_ticks
 
+    def _poll_direct(self, k: int) -> object | None:
+        """`poll` without latency and delay events: a sample is delivered at its own tick."""
+        if k < self._next_sample:
+            return None
+        period = self.period
+        self._next_sample = self.next_k = k - k % period + period
+        if self._itf_lo <= k < self._itf_hi:  # StreamInterference.covers(k), inlined
+            return self._disturbed(k)[0]
+        return self._clean(k)
+
     def poll(self, k: int) -> object | None:
         """The sample delivered at tick k, if any (taking a new sample when k is a sample tick).
 
@@ -293,13 +375,13 @@ class _Sensor:
             self._next_sample = k - k % period + period
             msg, extra = self._sample(k)
             if msg is not None:
-                lat = self.latency + extra
-                if lat == 0 and not self._queue:  # the common path: nothing in the delay line
+                due = k + self.latency + extra
+                if due == k and not self._queue:  # nothing in the delay line: deliver now
                     self.next_k = self._next_sample
                     return msg
-                self._queue.append((k + lat, msg))
-                if k + lat < self._next_due:
-                    self._next_due = k + lat
+                self._queue.append((due, msg))
+                if due < self._next_due:
+                    self._next_due = due
         out = None
         if k >= self._next_due:
             q = self._queue
@@ -308,20 +390,9 @@ class _Sensor:
                     out = q[i][1]
                     del q[: i + 1]
                     break
-            self._next_due = min((d for d, _ in q), default=math.inf)
+            self._next_due = min([d for d, _ in q]) if q else math.inf
         self.next_k = min(self._next_sample, self._next_due)
         return out
-
-
-@kernel
-def _quantize(x: float, lsb: float) -> float:
-    """x rounded to the ADC step: rint(x/lsb)·lsb (ties to even, as Python's round); lsb 0: x unchanged.
-
-    The + 0.0 turns rint's −0.0 (of x/lsb in (−0.5, 0)) into the +0.0 that the integer round gives.
-    """
-    if lsb > 0.0:
-        return (np.rint(x / lsb) + 0.0) * lsb
-    return x
 
 
 @kernel
@@ -390,7 +461,6 @@ class _Imu(_Sensor):
         self._halves: list[np.ndarray] = list(self._out.reshape(-1, 3))  # row r: accel 2r, gyro 2r + 1
         self._j = 1  # the row the next reading goes to
         self._first_block = True
-        self._direct = self.latency == 0 and not timing.itf.delay_ticks  # the delay line stays empty
 
     def _truth(self) -> np.ndarray:
         """The true specific force then rates, (6,): the plant's live view, or built from its properties."""
@@ -409,18 +479,6 @@ class _Imu(_Sensor):
         self._j = 1
         self._first_block = False
 
-    def poll(self, k: int) -> ImuSample | None:
-        """As `_Sensor.poll`; without latency and delay events (the usual IMU) there is no delay line."""
-        if not self._direct:
-            return super().poll(k)
-        if k < self._next_sample:
-            return None
-        period = self.period
-        self._next_sample = self.next_k = k - k % period + period
-        if self._itf_lo <= k < self._itf_hi:  # StreamInterference.covers(k), inlined
-            return self._sample(k)[0]
-        return self._clean(k)
-
     def _clean(self, k: int) -> ImuSample:
         """The reading at sample tick k outside interference: truth + bias + white, quantized."""
         if self._j > _IMU_ROWS:
@@ -433,9 +491,7 @@ class _Imu(_Sensor):
         h = self._halves
         return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1])
 
-    def _sample(self, k: int) -> tuple[ImuSample | None, int]:
-        if not self._itf_lo <= k < self._itf_hi:
-            return self._clean(k), 0
+    def _disturbed(self, k: int) -> tuple[ImuSample | None, int]:
         if self._j > _IMU_ROWS:
             self._next_block()
         j = self._j
@@ -462,16 +518,20 @@ class _Mag(_Sensor):
             rw_step=[random_walk_step(cfg.bias_random_walk, rate_hz)] * 3,
         )
 
-    def _measure(self, t: float, fx: Effects | None) -> Sequence[float]:
+    def _clean(self, k: int) -> MagSample:
         noise = self._noise
         i = noise.advance()
-        if fx is None:
-            return self._plant.mag_b + noise.total[i]  # a new array: truth + bias + white per axis
+        values = self._held = self._plant.mag_b + noise.total[i]  # a new array: truth + bias + white per axis
+        return mag_sample(k * self._dt, values)
+
+    def _measure(self, t: float, fx: Effects) -> list[float]:
+        noise = self._noise
+        i = noise.advance()
         truth, bias, white = self._plant.mag_b.tolist(), noise.bias[i].tolist(), noise.white[i].tolist()
         return [x + o + b + s * w for x, o, b, s, w in zip(truth, fx.offset, bias, fx.scale, white, strict=True)]
 
     def _message(self, t: float, values: Sequence[float]) -> MagSample:
-        return MagSample(t, np.asarray(values, dtype=np.float64))
+        return mag_sample(t, np.asarray(values, dtype=np.float64))
 
 
 class _Baro(_Sensor):
@@ -490,20 +550,24 @@ class _Baro(_Sensor):
         self._drift = GaussMarkov(stream(seed, "sensor.baro.drift"), [cfg.drift_sigma_pa], cfg.drift_tau_s, rate_hz)
         self._lsb = cfg.lsb_pa
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float]:
-        z = float(self._plant.pos_w[2])
-        w = self._white.next()[0] * self._sigma
+    def _height(self, z: float, w: float, t: float) -> float:
+        """The height read at time t for true height z and white pressure noise w (Pa); advances the drift."""
         drift = self._drift.next()[0] + self._ramp * t
-        if fx is not None:
-            z += fx.offset[0]
-            w *= fx.scale[0]
-        p = isa_pressure_pa(z + self._site) + drift + w
-        if self._lsb > 0.0:
-            p = round(p / self._lsb) * self._lsb
-        return [isa_altitude_m(p) - self._site]
+        return _baro_height(z, w, drift, self._site, self._lsb)
+
+    def _clean(self, k: int) -> BaroSample:
+        t = k * self._dt
+        h = self._height(self._plant.pos_w.item(2), self._white.next()[0] * self._sigma, t)
+        self._held = [h]
+        return baro_sample(t, h)
+
+    def _measure(self, t: float, fx: Effects) -> list[float]:
+        z = self._plant.pos_w.item(2) + fx.offset[0]
+        w = self._white.next()[0] * self._sigma * fx.scale[0]
+        return [self._height(z, w, t)]
 
     def _message(self, t: float, values: list[float]) -> BaroSample:
-        return BaroSample(t, values[0])
+        return baro_sample(t, values[0])
 
 
 class _Rtk(_Sensor):
@@ -527,26 +591,33 @@ class _Rtk(_Sensor):
         )
         self._fix = "rtk_fixed"
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+    def _clean(self, k: int) -> GnssSample:
+        x, y, z = self._plant.pos_w.tolist()
+        wx, wy, wz = self._white.next()
+        self._gnss.next()  # the standalone GNSS error runs all the time
+        self._fix = "rtk_fixed"
+        sx, sy, sz = self._sig_rtk
+        values = self._held = [x + sx * wx, y + sy * wy, z + sz * wz]
+        sigma_h, sigma_v = self._stated["rtk_fixed"]
+        return gnss_sample(k * self._dt, np.array(values), "rtk_fixed", sigma_h, sigma_v)
+
+    def _measure(self, t: float, fx: Effects) -> list[float] | None:
         pos = self._plant.pos_w.tolist()
         w = self._white.next()
         gnss = self._gnss.next()
-        mode = fx.fix if fx is not None else None
-        if mode == "none":
+        if fx.fix == "none":
             return None
-        if mode == "gnss":
+        if fx.fix == "gnss":
             self._fix = "gnss"
             err = gnss
         else:
             self._fix = "rtk_fixed"
             err = [s * wi for s, wi in zip(self._sig_rtk, w, strict=True)]
-        if fx is None:
-            return [p + e for p, e in zip(pos, err, strict=True)]
         return [p + o + s * e for p, o, s, e in zip(pos, fx.offset, fx.scale, err, strict=True)]
 
     def _message(self, t: float, values: list[float]) -> GnssSample:
         sigma_h, sigma_v = self._stated[self._fix]
-        return GnssSample(t, np.array(values), self._fix, sigma_h, sigma_v)
+        return gnss_sample(t, np.array(values), self._fix, sigma_h, sigma_v)
 
 
 class _Ultrasonic(_Sensor):
@@ -558,21 +629,28 @@ class _Ultrasonic(_Sensor):
         self._min, self._max = cfg.min_m, cfg.max_m
         self._white = StandardNormals(stream(seed, "sensor.ultrasonic"), 1)
 
-    def _measure(self, t: float, fx: Effects | None) -> list[float] | None:
+    def _clean(self, k: int) -> RangeSample | None:
         r = self._plant.range_m
         w = self._white.next()[0]
         if r < 0.0:  # MuJoCo's rangefinder: -1 = no echo
             return None
-        if fx is not None:
-            r += fx.offset[0]
-            w *= fx.scale[0]
+        self._held = values = [r + (self._sigma + self._rel * r) * w]
+        return self._message(k * self._dt, values)
+
+    def _measure(self, t: float, fx: Effects) -> list[float] | None:
+        r = self._plant.range_m
+        w = self._white.next()[0]
+        if r < 0.0:
+            return None
+        r += fx.offset[0]
+        w *= fx.scale[0]
         return [r + (self._sigma + self._rel * r) * w]
 
     def _message(self, t: float, values: list[float]) -> RangeSample | None:
         r = values[0]
         if not self._min <= r <= self._max:
             return None
-        return RangeSample(t, r)
+        return range_sample(t, r)
 
 
 _EMPTY = Measurements()
