@@ -29,7 +29,14 @@ from uavctl.estimation import (
     make_altitude_estimators,
 )
 from uavctl.estimation.altitude_ekf import AltitudeFilter, _matmul, fma
-from uavctl.estimation.heights import ReferenceConfig, ReferenceSelector, altitude_estimate, from_baro, from_gnss
+from uavctl.estimation.heights import (
+    ReferenceConfig,
+    ReferenceSelector,
+    altitude_estimate,
+    from_baro,
+    from_gnss,
+    height_sample,
+)
 from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, RangeSample
 
 DT = 0.01  # s, estimator step (100 Hz)
@@ -427,6 +434,9 @@ def test_fast_estimate_equals_constructor() -> None:
     assert altitude_estimate(*args) == AltitudeEstimate(*args)
     # every field is set (a field added to the message must be added to the fast constructor)
     assert len(fields(AltitudeEstimate)) == len(args)
+    sample = (1.0, "baro", 2.0, 0.3)
+    assert height_sample(*sample) == HeightSample(*sample)
+    assert len(fields(HeightSample)) == len(sample)
 
 
 def test_prediction_is_constant_acceleration_kinematics() -> None:

@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from uavctl.control.gains import HeightGains, PidGains, load_tuned_gains
 from uavctl.control.height import HeightController
+from uavctl.control.pid import Pid
 from uavctl.messages import AltitudeEstimate
 
 G = 9.81
@@ -31,7 +32,7 @@ def climb(gains: HeightGains, z_sp: float, duration_s: float, mass_kg: float = M
     for k in range(round(duration_s / dt)):
         if k % 10 == 0:
             cmd = ctrl.update(z_sp, est(z, vz, az), 0.0, 0.0)
-            integrals.append((ctrl.vel.integral, ctrl.acc.integral))
+            integrals.append(ctrl.integrals[1:])  # the speed and acceleration loops
         thrust += lag * (cmd - thrust)
         az = thrust / mass_kg - G
         z += vz * dt + 0.5 * az * dt * dt
@@ -118,3 +119,40 @@ def test_thrust_is_finite_and_within_limits(samples, z_sp):
         thrust = ctrl.update(z_sp, est(z, vz, az), roll, pitch)
         assert math.isfinite(thrust)
         assert g.thrust_min_n <= thrust <= g.thrust_max_n
+
+
+def test_cascade_kernel_equals_three_pid_loops_bit_for_bit():
+    # GIVEN random estimates around hover, saturating both ways: the kernel is the cascade of Pid.update
+    g = HeightGains(
+        pos=PidGains(kp=1.5, ki=0.2, kd=0.1, d_cutoff_hz=5.0, i_limit=0.5),
+        vel=PidGains(kp=4.0, ki=3.0, i_limit=3.0),
+        acc=PidGains(kp=0.5, ki=2.0, kd=0.05, d_cutoff_hz=10.0, i_limit=3.0),
+    )
+    ctrl = HeightController(g, 0.01, MASS, G)
+    span = g.az_max_mps2 - g.az_min_mps2
+    pos = Pid.from_gains(g.pos, 0.01, -g.vz_max_down_mps, g.vz_max_up_mps)
+    vel = Pid.from_gains(g.vel, 0.01, g.az_min_mps2, g.az_max_mps2)
+    acc = Pid.from_gains(g.acc, 0.01, -span, span)
+    cos_min = math.cos(g.tilt_comp_max_rad)
+    rng = np.random.default_rng(5)
+    sat = 0
+    for k in range(3000):
+        scale = (0.01, 0.3, 3.0, 30.0)[k % 4]
+        z_sp, z, vz, az = (float(v) for v in rng.normal(size=4) * scale)
+        roll, pitch = (float(v) for v in rng.normal(size=2) * 0.5)
+        thrust = ctrl.update(z_sp, est(z, vz, az), roll, pitch)
+        vz_sp = pos.update(z_sp, z)
+        az_sp = vel.update(vz_sp, vz, sat)
+        a_cmd = min(max(az_sp + acc.update(az_sp, az, sat), -G), g.az_max_mps2)
+        ref = MASS * (G + a_cmd) / max(math.cos(roll) * math.cos(pitch), cos_min)
+        ref, sat = (
+            (g.thrust_max_n, 1)
+            if ref >= g.thrust_max_n
+            else ((g.thrust_min_n, -1) if ref <= g.thrust_min_n else (ref, 0))
+        )
+        assert (thrust, ctrl.saturated) == (ref, sat)
+        assert ctrl.integrals == (pos.integral, vel.integral, acc.integral)
+        if k % 500 == 499:
+            ctrl.reset()
+            pos.reset(), vel.reset(), acc.reset()
+            sat = 0

@@ -7,15 +7,80 @@ inner integrators: in steady state the acceleration loop's integral needs az_sp 
 outer P loops only give at zero speed and height error, so it alone removes the steady-state error.
 Thrust = m·(g + a_cmd)/(cosφ·cosθ) (eq. 9, z row, solved for the thrust), with the tilt
 compensation capped at a maximum tilt, then limited. Runs at the height rate (100 Hz).
+
+The three loops are `Pid`s (uavctl/control/pid.py); the cascade runs them in one kernel, `_pid` being
+`Pid.update` line for line on a row of parameters and a row of state.
 """
 
 from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from uavctl.control.gains import HeightGains
 from uavctl.control.pid import Pid
+from uavctl.jit import kernel
 from uavctl.messages import AltitudeEstimate
+
+# A loop's parameters, in the order of a row of `HeightController.params`: `Pid`'s attributes.
+PID_PARAMS = ("kp", "ki", "kd", "dt", "out_min", "out_max", "d_alpha", "i_limit")
+# A row of the state: the integral (output units), the low-passed derivative, the last measurement and
+# whether there is one (`Pid.last_meas` is None before the first update).
+INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
+
+
+@kernel
+def _pid(c: np.ndarray, s: np.ndarray, setpoint: float, measurement: float, saturated: int) -> float:
+    """`Pid.update` on parameters c (PID_PARAMS) and state s, in place: the same operations in order."""
+    kp, ki, kd, dt, out_min, out_max, d_alpha, lim = c
+    e = setpoint - measurement
+    if s[HAS_LAST] != 0.0:
+        raw = -(measurement - s[LAST_MEAS]) / dt
+        s[D_STATE] += d_alpha * (raw - s[D_STATE])
+    s[LAST_MEAS], s[HAS_LAST] = measurement, 1.0
+    pd = kp * e + kd * s[D_STATE]
+    u = pd + s[INTEGRAL]
+    blocked = (e > 0.0 and (u >= out_max or saturated > 0)) or (e < 0.0 and (u <= out_min or saturated < 0))
+    if not blocked:
+        i = s[INTEGRAL] + ki * e * dt
+        s[INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
+        u = pd + s[INTEGRAL]
+    return out_max if u > out_max else (out_min if u < out_min else u)
+
+
+@kernel
+def _cascade(
+    params: np.ndarray,
+    state: np.ndarray,
+    limits: np.ndarray,
+    z_sp: float,
+    z: float,
+    vz: float,
+    az: float,
+    roll: float,
+    pitch: float,
+    saturated: int,
+) -> tuple[float, int]:
+    """The three loops and the thrust; returns (thrust, saturated: +1 / −1 at the upper / lower limit).
+
+    limits = [m, g, az_min, az_max, cos_min, thrust_min, thrust_max]; `min`/`max` are written out as
+    Python's builtins evaluate them (max(a, b) is b only if b > a).
+    """
+    mass, g, az_min, az_max, cos_min, thrust_min, thrust_max = limits
+    vz_sp = _pid(params[0], state[0], z_sp, z, 0)
+    az_sp = _pid(params[1], state[1], vz_sp, vz, saturated)
+    a_cmd = az_sp + _pid(params[2], state[2], az_sp, az, saturated)
+    a_cmd = az_min if az_min > a_cmd else a_cmd
+    a_cmd = az_max if az_max < a_cmd else a_cmd
+    tilt = math.cos(roll) * math.cos(pitch)
+    tilt = cos_min if cos_min > tilt else tilt
+    thrust = mass * (g + a_cmd) / tilt
+    if thrust >= thrust_max:
+        return thrust_max, 1
+    if thrust <= thrust_min:
+        return thrust_min, -1
+    return thrust, 0
 
 
 class HeightController:
@@ -26,38 +91,45 @@ class HeightController:
             raise ValueError(f"mass_kg and g must be positive, got {mass_kg}, {g}")
         self.mass = mass_kg
         self.g = g
-        self.pos = Pid.from_gains(gains.pos, dt_s, -gains.vz_max_down_mps, gains.vz_max_up_mps)
-        self.vel = Pid.from_gains(gains.vel, dt_s, gains.az_min_mps2, gains.az_max_mps2)
         span = gains.az_max_mps2 - gains.az_min_mps2
-        self.acc = Pid.from_gains(gains.acc, dt_s, -span, span)
+        loops = (
+            Pid.from_gains(gains.pos, dt_s, -gains.vz_max_down_mps, gains.vz_max_up_mps),
+            Pid.from_gains(gains.vel, dt_s, gains.az_min_mps2, gains.az_max_mps2),
+            Pid.from_gains(gains.acc, dt_s, -span, span),
+        )
+        # Rows: the height, vertical-speed and acceleration loops.
+        self.params = np.array([[getattr(pid, name) for name in PID_PARAMS] for pid in loops])
+        self.state = np.zeros((3, 4))
         self.az_min = -g  # m/s², never command less than zero thrust
         self.az_max = gains.az_max_mps2
         self.thrust_min = gains.thrust_min_n
         self.thrust_max = gains.thrust_max_n
         self.cos_min = math.cos(gains.tilt_comp_max_rad)
+        self._limits = np.array([mass_kg, g, self.az_min, self.az_max, self.cos_min, self.thrust_min, self.thrust_max])
         self.saturated = 0  # +1 / −1 when the last thrust hit its upper / lower limit
+
+    @property
+    def integrals(self) -> tuple[float, float, float]:
+        """The integral terms of the height, vertical-speed and acceleration loops (output units)."""
+        return tuple(self.state[:, INTEGRAL].tolist())
 
     def reset(self) -> None:
         """Clear the three loops."""
-        self.pos.reset()
-        self.vel.reset()
-        self.acc.reset()
+        self.state[:] = 0.0
         self.saturated = 0
 
     def update(self, z_sp_m: float, est: AltitudeEstimate, roll_rad: float, pitch_rad: float) -> float:
         """Height setpoint (m), altitude estimate and estimated roll, pitch (rad) -> collective (N)."""
-        sat = self.saturated
-        vz_sp = self.pos.update(z_sp_m, est.z_m)
-        az_sp = self.vel.update(vz_sp, est.vz_mps, sat)
-        a_cmd = az_sp + self.acc.update(az_sp, est.az_mps2, sat)
-        a_cmd = min(max(a_cmd, self.az_min), self.az_max)
-        tilt = max(math.cos(roll_rad) * math.cos(pitch_rad), self.cos_min)
-        thrust = self.mass * (self.g + a_cmd) / tilt
-        if thrust >= self.thrust_max:
-            self.saturated = 1
-            return self.thrust_max
-        if thrust <= self.thrust_min:
-            self.saturated = -1
-            return self.thrust_min
-        self.saturated = 0
+        thrust, self.saturated = _cascade(
+            self.params,
+            self.state,
+            self._limits,
+            z_sp_m,
+            est.z_m,
+            est.vz_mps,
+            est.az_mps2,
+            roll_rad,
+            pitch_rad,
+            self.saturated,
+        )
         return thrust

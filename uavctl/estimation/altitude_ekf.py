@@ -266,6 +266,138 @@ def _scalar_update(
     return y, s
 
 
+@kernel
+def _step(
+    x: np.ndarray,
+    p: np.ndarray,
+    f: np.ndarray,
+    q: np.ndarray,
+    k: np.ndarray,
+    work: np.ndarray,
+    imu: np.ndarray,
+    dt_f: float,
+    dt: float,
+    predict: bool,
+    zupt: bool,
+    r_zupt: float,
+    has_accel: bool,
+    accel_up: float,
+    r_accel: float,
+) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
+    """The start of one estimator step in place: predict, the at-rest updates, the accelerometer.
+
+    X is predicted over dt_f, the step F was built for (`AltitudeFilter.set_dt`). `imu` = [zs, vs, a] is
+    the accelerometer check's IMU-only height, speed and held acceleration (`_AccelCheck`), dead-reckoned
+    over the step's own dt, zs += vs·Δt + ½·a·Δt², vs += a·Δt, and then given the new
+    bias-corrected reading a = accel_up − b3; it is re-anchored to the filter's z, vz when either is 1 m
+    (m/s) or more off. `work`: 3x6x6 scratch. Returns (dz, dv, re-anchored) for the check's stored
+    residuals, the last update's (y, S), and z, vz, az, σz, σvz for the estimate.
+    """
+    fp, ikh, pht = work[0], work[1], work[2][:, :1]
+    y, s = math.nan, math.nan
+    if predict:
+        _predict(x, p, f, q, dt_f, fp)
+        imu[0] += imu[1] * dt + 0.5 * imu[2] * dt * dt
+        imu[1] += imu[2] * dt
+    if zupt:
+        # At-rest alignment (not in the paper; the standard INS zero-velocity update): vz = 0 and az = 0
+        # make b3 observable from the accelerometer alone before the flight starts.
+        y, s = _scalar_update(x, p, _H_VZ, pht, k, 0.0, r_zupt, True, ikh, fp)
+        y, s = _scalar_update(x, p, _H_AZ, pht, k, 0.0, r_zupt, True, ikh, fp)
+    dz, dv, anchored = 0.0, 0.0, False
+    if has_accel:
+        imu[2] = accel_up - x[B3, 0]
+        dz, dv = x[Z, 0] - imu[0], x[VZ, 0] - imu[1]
+        if not (-1.0 < dz < 1.0 and -1.0 < dv < 1.0):
+            imu[0], imu[1], anchored = x[Z, 0], x[VZ, 0], True
+        # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
+        y, s = _scalar_update(x, p, _H_ACCEL, pht, k, accel_up, r_accel, True, ikh, fp)
+    return dz, dv, anchored, y, s, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ])
+
+
+@kernel
+def _gated_update(
+    x: np.ndarray,
+    p: np.ndarray,
+    k: np.ndarray,
+    work: np.ndarray,
+    h: np.ndarray,
+    pht: np.ndarray,
+    unit_row: bool,
+    y: float,
+    s: float,
+    z: float,
+    r: float,
+    gate2: float,
+    clip: bool,
+    fuse: bool,
+) -> tuple[bool, float, float, float, float, float, float, float]:
+    """Gate a height sample with innovation y (variance S) and, if it passes and `fuse`, fuse it in place.
+
+    The gate: y² <= gate²·S. With `clip` (bad vertical accelerometer, unbiased source; PX4) a failing
+    sample is not rejected: its innovation is clipped to the gate, z_fused = z − y + sign(y)·sqrt(gate²·S),
+    so that one sample cannot pull the state too far. Returns whether the sample passed (or was clipped),
+    the update's (y, S) (NaN if none), and z, vz, az, σz, σvz for the estimate.
+    """
+    passed = y * y <= gate2 * s
+    z_fused = z
+    if clip and not passed:
+        z_fused = z - y + math.copysign(math.sqrt(gate2 * s), y)
+        passed = True
+    uy, us = math.nan, math.nan
+    if passed and fuse:
+        uy, us = _scalar_update(x, p, h, pht, k, z_fused, r, unit_row, work[1], work[0])
+    return passed, uy, us, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ])
+
+
+@kernel
+def _fuse_height(
+    x: np.ndarray,
+    p: np.ndarray,
+    k: np.ndarray,
+    work: np.ndarray,
+    baro: bool,
+    z: float,
+    r: float,
+    gate2: float,
+    clip: bool,
+    fuse: bool,
+) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
+    """`_gated_update` of an undelayed sample, whose row h (the baro's or the references') is of zeros
+    and ones; returns its innovation (y, S) = (z − h·x, h·P·hᵀ + r) and `_gated_update`'s values."""
+    h = _H_BARO if baro else _H_HEIGHT
+    y, s = _innovation(x, p, h, z, r)
+    passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
+        x, p, k, work, h, work[2][:, :1], True, y, s, z, r, gate2, clip, fuse
+    )
+    return y, s, passed, uy, us, zz, vz, az, z_std, vz_std
+
+
+@kernel
+def _fuse_delayed(
+    x: np.ndarray,
+    p: np.ndarray,
+    k: np.ndarray,
+    work: np.ndarray,
+    h: np.ndarray,
+    hp: np.ndarray,
+    pht: np.ndarray,
+    z: float,
+    r: float,
+    gate2: float,
+    clip: bool,
+    fuse: bool,
+) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
+    """`_fuse_height` for a delayed sample's general row h, given numpy's h·P and P·hᵀ (gemv, whose
+    summation order the kernels do not reproduce); y = z − h·x and S = (h·P)·hᵀ + r sum as ddot does."""
+    y = z - _dot(h, x)
+    s = _dot(hp, h.T) + r
+    passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
+        x, p, k, work, h, pht, False, y, s, z, r, gate2, clip, fuse
+    )
+    return y, s, passed, uy, us, zz, vz, az, z_std, vz_std
+
+
 class AltitudeFilter(ExtendedKalmanFilter):
     """filterpy's EKF with the paper's second-order prediction (eq. 17) and a scalar update.
 
@@ -275,10 +407,9 @@ class AltitudeFilter(ExtendedKalmanFilter):
 
     def __init__(self) -> None:
         super().__init__(dim_x=6, dim_z=1)
-        self._dt = -1.0
-        self._fp = np.zeros((6, 6))  # scratch of the kernels
-        self._ikh = np.zeros((6, 6))
-        self._pht = np.zeros((6, 1))
+        self.dt = -1.0  # s, the step F was built for
+        self.work = np.zeros((3, 6, 6))  # scratch of the kernels, and views of it
+        self._fp, self._ikh, self._pht = self.work[0], self.work[1], self.work[2][:, :1]
 
     @staticmethod
     def f(x: np.ndarray) -> np.ndarray:
@@ -292,14 +423,14 @@ class AltitudeFilter(ExtendedKalmanFilter):
         second-order expansion eq. 17 uses for X, so X and P follow one transition; A³ = 0, so this
         is the exact exp(AΔt) of the constant-acceleration model.
         """
-        if abs(dt - self._dt) > 1e-9:  # the estimator runs at a fixed rate: rebuild F rarely
-            self._dt = dt
+        if abs(dt - self.dt) > 1e-9:  # the estimator runs at a fixed rate: rebuild F rarely
+            self.dt = dt
             self.F = np.eye(6) + _A * dt + (_A @ _A) * (0.5 * dt * dt)
         self.Q = q
 
     def predict(self, u: object = 0) -> None:
         """Eq. 17 for X, P = F·P·Fᵀ + Q (eq. 20 with Ω = F), in place (no prior copies kept)."""
-        _predict(self.x, self.P, self.F, self.Q, self._dt, self._fp)
+        _predict(self.x, self.P, self.F, self.Q, self.dt, self._fp)
 
     def innovation(self, z: float, h: np.ndarray, r: float) -> tuple[float, float]:
         """Innovation y = z − h·x and its variance S = h·P·hᵀ + r, for the gate."""
@@ -389,33 +520,24 @@ class _AccelCheck:
         self._runs = {s: _Run() for s in UNBIASED_SOURCES}
         self._last_t: dict[str, float] = {}
         self._ready: set[str] = set()  # sources whose run is long and far out enough to be fitted
-        self.zs = self.vs = self._a = 0.0
+        self.imu = np.zeros(3)  # [zs, vs, a]: IMU-only height, speed and held acceleration (`_step`)
 
     def reset(self, z0: float) -> None:
         for run in self._runs.values():
             run.restart(0.0)
         self._last_t.clear()
         self._ready.clear()
-        self.zs, self.vs, self._a = z0, 0.0, 0.0
+        self.imu[:] = (z0, 0.0, 0.0)
 
-    def propagate(self, dt: float) -> None:
-        """Dead-reckon the IMU-only height over dt on the last bias-corrected reading."""
-        self.zs += self.vs * dt + 0.5 * self._a * dt * dt
-        self.vs += self._a * dt
-
-    def set_accel(self, accel_up: float, b3: float, z: float, vz: float, t_s: float) -> None:
-        """Hold accel_up − b3 for the next step; re-anchor the IMU-only height near the filter's.
+    def reanchored(self, dz: float, dv: float, t_s: float) -> None:
+        """Shift the stored residuals after `_step` moved the IMU-only height by dz, dv at t_s.
 
         Re-anchoring adds δz + δv·(t − t_s) to the IMU-only height at every t (both follow the same
         acceleration), a straight line, so the stored residuals are shifted by it and the fitted
         curvature does not change.
         """
-        self._a = accel_up - b3
-        dz, dv = z - self.zs, vz - self.vs
-        if not (-1.0 < dz < 1.0 and -1.0 < dv < 1.0):
-            for run in self._runs.values():
-                run.r[:] = [r - dz - dv * (t - t_s) for t, r in zip(run.t, run.r, strict=True)]
-            self.zs, self.vs = z, vz
+        for run in self._runs.values():
+            run.r[:] = [r - dz - dv * (t - t_s) for t, r in zip(run.t, run.r, strict=True)]
 
     def note(self, sample: HeightSample, y: float, s: float, t_s: float) -> None:
         """Record an unbiased sample with its innovation y (variance s) against the filter."""
@@ -424,7 +546,7 @@ class _AccelCheck:
         if sign != run.sign:
             run.restart(sign)
         run.t.append(t_s)
-        run.r.append(sample.z_m - self.zs)
+        run.r.append(sample.z_m - self.imu.item(0))
         run.w.append(1.0 / sample.sigma_m**2)
         while run.t[0] < t_s - self._cfg.accel_check_window_s:
             del run.t[0], run.r[0], run.w[0]
@@ -491,6 +613,7 @@ class AltitudeEkf:
         self._r_accel = cfg.accel_noise_mps2**2
         self._r_zupt = cfg.zupt_sigma_mps**2
         self._gate2 = cfg.gate_sigma**2
+        self._timeout = cfg.reference.source_timeout_s
         self._q_dt = -1.0
         self._q: dict[tuple[bool, bool], np.ndarray] = {}
         self._check = _AccelCheck(cfg)
@@ -515,6 +638,7 @@ class AltitudeEkf:
         self._align_until: float | None = None
         self._health = {s: _Health() for s in SOURCE_PRIORITY}
         self._last_fused: dict[str, float] = {}
+        self._last_unbiased = -math.inf  # s, when an unbiased reference was last fused
         self._bad_accel_until = -math.inf
         self._bad_accel = False
         self._check.reset(z0)
@@ -565,78 +689,100 @@ class AltitudeEkf:
     def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Predict to t_s, fuse the mean accelerometer reading and each height sample, report."""
         kf = self._kf
-        cfg = self.config
-        check = self._check
-        self._bad_accel = t_s < self._bad_accel_until
+        bad_accel = t_s < self._bad_accel_until
+        if bad_accel != self._bad_accel:
+            self._bad_accel, self._health_now = bad_accel, None
+        predict, dt = False, 0.0
         if self._t is None:
+            cfg = self.config
             self._align_until = t_s + cfg.align_s if cfg.align_s > 0.0 else None
         elif t_s > self._t:
             dt = t_s - self._t
-            last = self._last_fused
-            last_unbiased = max(
-                last.get("ultrasonic", -math.inf), last.get("rtk", -math.inf), last.get("gnss", -math.inf)
-            )
-            b1_observable = t_s - last_unbiased <= cfg.reference.source_timeout_s
-            kf.set_dt(dt, self._process_noise(dt, b1_observable, self._bad_accel))
-            kf.predict()
-            check.propagate(dt)
+            b1_observable = t_s - self._last_unbiased <= self._timeout
+            kf.set_dt(dt, self._process_noise(dt, b1_observable, bad_accel))
+            predict = True
         self._t = t_s
-
+        zupt = False
         if self._align_until is not None:
             if t_s <= self._align_until:
-                # At-rest alignment (not in the paper; the standard INS zero-velocity update): vz = 0
-                # and az = 0 make b3 observable from the accelerometer alone before the flight starts.
-                kf.update_scalar(0.0, _H_VZ, self._r_zupt)
-                kf.update_scalar(0.0, _H_AZ, self._r_zupt)
+                zupt = True
             else:
                 self._align_until = None
-        if accel_up_mps2 is not None:
-            check.set_accel(accel_up_mps2, kf.x.item(B3), kf.x.item(Z), kf.x.item(VZ), t_s)
-            # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
-            kf.update_scalar(accel_up_mps2, _H_ACCEL, self._r_accel)
+        has_accel = accel_up_mps2 is not None
+        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = _step(
+            kf.x,
+            kf.P,
+            kf.F,
+            kf.Q,
+            kf.K,
+            kf.work,
+            self._check.imu,
+            kf.dt,
+            dt,
+            predict,
+            zupt,
+            self._r_zupt,
+            has_accel,
+            accel_up_mps2 if has_accel else 0.0,
+            self._r_accel,
+        )
+        if zupt or has_accel:
+            kf.y, kf.S = y, s
+        if anchored:
+            self._check.reanchored(dz, dv, t_s)
+        health = self._health_now or self._healthy()
+        if not heights:
+            self._est = altitude_estimate(t_s, z, vz, az, z_std, vz_std, self._ref.active(t_s, health), health)
+            return self._est
         for sample in heights:
-            self._fuse(sample, t_s)
-        if heights:
-            self._check_accel(t_s)
-
-        health = self._healthy()
-        self._est = self._report(t_s, self._ref.active(t_s, health), health)
+            latest = self._fuse(sample, t_s)
+        if self._check_accel(t_s) or latest is None:
+            x, p = kf.x, kf.P
+            latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
+        health = self._health_now or self._healthy()
+        self._est = altitude_estimate(t_s, *latest, self._ref.active(t_s, health), health)
         return self._est
 
     def _healthy(self) -> dict[str, bool]:
+        """Each sensor's health, kept until it changes (`_health_now = None` marks a change)."""
         hs = self._health
-        return {
+        self._health_now = health = {
             "ultrasonic": hs["ultrasonic"].healthy,
             "rtk": hs["rtk"].healthy,
             "baro": hs["baro"].healthy,
             "gnss": hs["gnss"].healthy,
             "accel": not self._bad_accel,
         }
+        return health
 
-    def _check_accel(self, t_s: float) -> None:
+    def _check_accel(self, t_s: float) -> bool:
         """Flag the accelerometer bad on a common quadratic divergence of the unbiased references.
 
         On a new detection the filter's z, vz and b3 are known to be off by about the fitted amounts,
         so their variances are inflated once by those squares (their errors are then inside the
-        covariance again); the references behind the detection are not held faulty for it.
+        covariance again); the references behind the detection are not held faulty for it. Returns
+        whether P changed.
         """
         found = self._check.detect(t_s)
         if found is None:
-            return
+            return False
         sources, fit = found
+        inflated = not self._bad_accel
         if not self._bad_accel:
             kf = self._kf
             p = kf.P.copy()
             # The reference's height and speed now are the IMU-only ones plus c0 and c1.
-            p[Z, Z] += (self._check.zs + fit.c0 - kf.x.item(Z)) ** 2
-            p[VZ, VZ] += (self._check.vs + fit.c1 - kf.x.item(VZ)) ** 2
+            zs, vs, _ = self._check.imu.tolist()
+            p[Z, Z] += (zs + fit.c0 - kf.x.item(Z)) ** 2
+            p[VZ, VZ] += (vs + fit.c1 - kf.x.item(VZ)) ** 2
             p[B3, B3] += fit.a**2
             kf.P = p
             for src in sources:
                 st = self._health[src]
                 st.healthy, st.fail_since = True, None
         self._bad_accel_until = t_s + self.config.bad_accel_hold_s
-        self._bad_accel = True
+        self._bad_accel, self._health_now = True, None
+        return inflated
 
     def _report(self, t_s: float, source: HeightSource, health: dict[str, bool]) -> AltitudeEstimate:
         x, p = self._kf.x, self._kf.P
@@ -644,53 +790,74 @@ class AltitudeEkf:
             t_s, x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ)), source, health
         )
 
-    def _fuse(self, sample: HeightSample, t_s: float) -> None:
-        """Gate one height sample, update the sensor's health, and fuse it if it passes."""
+    def _fused(self, src: str, t_s: float) -> None:
+        """Record that `src` was fused at t_s (and when an unbiased reference last was, for b1's Q)."""
+        last = self._last_fused
+        last[src] = t_s
+        if src in UNBIASED_SOURCES:
+            self._last_unbiased = max(
+                last.get("ultrasonic", -math.inf), last.get("rtk", -math.inf), last.get("gnss", -math.inf)
+            )
+
+    def _fuse(self, sample: HeightSample, t_s: float) -> tuple[float, float, float, float, float] | None:
+        """Gate one height sample, update the sensor's health, and fuse it if it passes.
+
+        Returns the estimate's z, vz, az, σz, σvz if the kernel was the last to change x and P, else None.
+        """
         cfg = self.config
         kf = self._kf
         src = sample.source
-        h = _H_BARO if src == "baro" else _H_HEIGHT
+        st = self._health[src]
+        unbiased = src in UNBIASED_SOURCES
+        # PX4: with bad vertical accel data a reference is not rejected but clipped to the gate.
+        clip = unbiased and self._bad_accel
+        # A passing sample is fused if its sensor is healthy, or becomes healthy with this pass.
+        fuse = st.healthy or (st.pass_since is not None and t_s - st.pass_since >= cfg.recover_after_s)
+        r = sample.sigma_m**2
         delay = t_s - sample.t_s
         if delay > 1e-9:
             # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the
             # height then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of
             # now. Like PX4's delayed fusion horizon, without storing past states; at a 2 m/s climb the
             # RTK would otherwise read 0.2 m low and fail its gate.
-            h = h + np.array([[0.0, -delay, 0.5 * delay * delay, 0.0, 0.0, 0.0]])
-        r = sample.sigma_m**2
-        y, s = kf.innovation(sample.z_m, h, r)
-        passed = y * y <= self._gate2 * s
-        st = self._health[src]
+            h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if src == "baro" else 0.0, 0.0, 0.0]])
+            p = kf.P
+            y, s, passed, uy, us, *latest = _fuse_delayed(
+                kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, sample.z_m, r, self._gate2, clip, fuse
+            )
+        else:
+            h = None
+            y, s, passed, uy, us, *latest = _fuse_height(
+                kf.x, kf.P, kf.K, kf.work, src == "baro", sample.z_m, r, self._gate2, clip, fuse
+            )
+        if passed and fuse:
+            kf.y, kf.S = uy, us
         self._ref.note(sample)
-        z_fused = sample.z_m
-        if src in UNBIASED_SOURCES:
+        if unbiased:
             self._check.note(sample, y, s, t_s)
-            if self._bad_accel and not passed:
-                # PX4: with bad vertical accel data a reference is not rejected; its innovation is
-                # clipped to the gate so that one sample cannot pull the state too far.
-                z_fused = sample.z_m - y + math.copysign(math.sqrt(self._gate2 * s), y)
-                passed = True
         if passed:
             st.fail_since = None
             if st.pass_since is None:
                 st.pass_since = t_s
-            if not st.healthy and t_s - st.pass_since >= cfg.recover_after_s:
-                st.healthy = True
-            if st.healthy:
-                kf.update_scalar(z_fused, h, r)
-                self._last_fused[src] = t_s
-            return
+            if fuse:
+                if not st.healthy:
+                    st.healthy, self._health_now = True, None
+                self._fused(src, t_s)
+            return latest
         st.pass_since = None
         if st.fail_since is None:
             st.fail_since = t_s
         failing = t_s - st.fail_since
         if st.healthy and failing >= cfg.fault_after_s:
-            st.healthy = False
+            st.healthy, self._health_now = False, None
         others = max((t for o, t in self._last_fused.items() if o != src), default=-math.inf)
         if failing >= cfg.reset_after_s and others < t_s - cfg.reset_after_s:
-            self._reset_height_to(sample, h, r)
+            self._reset_height_to(sample, (_H_BARO if src == "baro" else _H_HEIGHT) if h is None else h, r)
             st.healthy, st.fail_since, st.pass_since = True, None, t_s
-            self._last_fused[src] = t_s
+            self._health_now = None
+            self._fused(src, t_s)
+            return None
+        return latest
 
     def _reset_height_to(self, sample: HeightSample, h: np.ndarray, r: float) -> None:
         """PX4-style height reset: the only source left disagrees for long, so believe it.

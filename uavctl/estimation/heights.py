@@ -33,6 +33,10 @@ _set_z_std = AltitudeEstimate.z_std_m.__set__
 _set_vz_std = AltitudeEstimate.vz_std_mps.__set__
 _set_source = AltitudeEstimate.source.__set__
 _set_health = AltitudeEstimate.health.__set__
+_set_h_t = HeightSample.t_s.__set__
+_set_h_source = HeightSample.source.__set__
+_set_h_z = HeightSample.z_m.__set__
+_set_h_sigma = HeightSample.sigma_m.__set__
 
 
 def altitude_estimate(
@@ -62,6 +66,16 @@ def altitude_estimate(
     return est
 
 
+def height_sample(t_s: float, source: HeightSource, z_m: float, sigma_m: float) -> HeightSample:
+    """`HeightSample(...)` through its slots, as `altitude_estimate` (the barometer's comes at 50 Hz)."""
+    sample = _new(HeightSample)
+    _set_h_t(sample, t_s)
+    _set_h_source(sample, source)
+    _set_h_z(sample, z_m)
+    _set_h_sigma(sample, sigma_m)
+    return sample
+
+
 BARO_SIGMA_M = 0.3  # m, MS5611 1-sigma (DESIGN section 5; the real log shows 0.27-0.33 m)
 RANGE_NOISE_FLOOR_M = 0.01  # m, HC-SR04 1-sigma at zero range (DESIGN section 5)
 RANGE_NOISE_FRAC = 0.01  # ultrasonic 1-sigma growth per metre of range (1 %)
@@ -78,7 +92,7 @@ class ReferenceConfig(Strict):
 
 def from_baro(sample: BaroSample, sigma_m: float = BARO_SIGMA_M) -> HeightSample:
     """The barometric height as a "baro" observation (z + baro bias) with the assumed 1-sigma."""
-    return HeightSample(sample.t_s, "baro", sample.height_m, sigma_m)
+    return height_sample(sample.t_s, "baro", sample.height_m, sigma_m)
 
 
 def from_gnss(sample: GnssSample) -> HeightSample | None:
@@ -89,7 +103,7 @@ def from_gnss(sample: GnssSample) -> HeightSample | None:
         source = "gnss"
     else:
         return None
-    return HeightSample(sample.t_s, source, float(sample.pos_w[2]), sample.sigma_v_m)
+    return height_sample(sample.t_s, source, float(sample.pos_w[2]), sample.sigma_v_m)
 
 
 def from_range(
@@ -110,7 +124,7 @@ def from_range(
     cc = math.cos(roll_rad) * math.cos(pitch_rad)
     z = (sample.range_m - site_z_b_m) * cc
     sigma = (noise_floor_m + noise_frac * sample.range_m) * cc
-    return HeightSample(sample.t_s, "ultrasonic", z, sigma)
+    return height_sample(sample.t_s, "ultrasonic", z, sigma)
 
 
 class RangeToHeight:

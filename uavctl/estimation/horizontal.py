@@ -5,7 +5,7 @@ world), p += v·dt + a·dt²/2, v += a·dt, with white acceleration noise of den
 discrete covariance is q·[[dt³/3, dt²/2], [dt²/2, dt]]. Updates with the GNSS/RTK horizontal
 position and the receiver's stated sigma, behind a chi-square gate (5 sigma, as PX4); a receiver
 rejected for `reset_after_s` resets the position to it (it is the only position source). Hand-written
-scalar maths: it runs at the estimator rate.
+scalar maths in one kernel per step: it runs at the estimator rate.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
+from uavctl.jit import kernel
 from uavctl.messages import GnssSample, HorizontalEstimate
 
 _new = object.__new__
@@ -59,97 +60,146 @@ class HorizontalEstimator:
         """Start again at pos_xy (m) with velocity vel_xy (m/s)."""
         cfg = self.config
         px, py = (float(c) for c in pos_xy)
-        # Per axis: [p, v, Ppp, Ppv, Pvv].
-        self._ax = [px, float(vel_xy[0]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2]
-        self._ay = [py, float(vel_xy[1]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2]
+        # Rows x, y: [p, v, Ppp, Ppv, Pvv].
+        self._s = np.array(
+            [
+                [px, float(vel_xy[0]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2],
+                [py, float(vel_xy[1]), cfg.init_pos_std_m**2, 0.0, cfg.init_vel_std_mps**2],
+            ]
+        )
         self._t: float | None = None
         self._fail_since: float | None = None
-        self._est = self._report(0.0)
+        s = self._s
+        self._est = _estimate(0.0, s[:, 0].copy(), s[:, 1].copy(), math.sqrt(max(s[0, 2], s[1, 2])))
 
     def estimate(self) -> HorizontalEstimate:
         """The latest estimate (at the reset position before the first step)."""
         return self._est
 
-    def _report(self, t_s: float) -> HorizontalEstimate:
-        """The estimate, built through the slots (a frozen dataclass's `__init__` costs twice as much)."""
-        sx, sy = self._ax, self._ay
-        pos, vel = _empty(2), _empty(2)  # filled item by item: cheaper than np.array((a, b))
-        pos[0], pos[1], vel[0], vel[1] = sx[0], sy[0], sx[1], sy[1]
-        est = _new(HorizontalEstimate)
-        _set_t(est, t_s)
-        _set_pos(est, pos)
-        _set_vel(est, vel)
-        _set_std(est, math.sqrt(max(sx[2], sy[2])))
-        return est
-
-    def _predict(self, dt: float, ax: float, ay: float) -> None:
-        """Both axes over dt: p += v·dt + a·dt²/2, v += a·dt, P = F·P·Fᵀ + Q with F = [[1, dt], [0, 1]]."""
-        q = self._q
-        # The noise and dt terms the axes share, each computed once (the same operations as per axis).
-        q_pp, q_pv, q_vv = q * dt**3 / 3.0, q * dt * dt / 2.0, q * dt
-        two_dt, dt2 = 2.0 * dt, dt * dt
-        sx, sy = self._ax, self._ay
-        p, v, ppp, ppv, pvv = sx
-        sx[:] = (
-            p + v * dt + 0.5 * ax * dt * dt,
-            v + ax * dt,
-            ppp + two_dt * ppv + dt2 * pvv + q_pp,
-            ppv + dt * pvv + q_pv,
-            pvv + q_vv,
-        )
-        p, v, ppp, ppv, pvv = sy
-        sy[:] = (
-            p + v * dt + 0.5 * ay * dt * dt,
-            v + ay * dt,
-            ppp + two_dt * ppv + dt2 * pvv + q_pp,
-            ppv + dt * pvv + q_pv,
-            pvv + q_vv,
-        )
-
-    @staticmethod
-    def _innovation(s: list[float], z: float, r: float, d: float) -> tuple[float, float]:
-        """Innovation and its variance for a position taken d seconds ago: H = [1, −d]
-        (p(t − d) = p − v·d), so a late GNSS fix is compared with where the vehicle was then."""
-        return z - (s[0] - d * s[1]), s[2] - 2.0 * d * s[3] + d * d * s[4] + r
-
-    @staticmethod
-    def _update(s: list[float], y: float, sv: float, d: float) -> None:
-        """Scalar update with H = [1, −d]: K = P·Hᵀ/S, x += K·y, P −= K·S·Kᵀ (the optimal-gain form)."""
-        ppp, ppv, pvv = s[2], s[3], s[4]
-        m0, m1 = ppp - d * ppv, ppv - d * pvv  # P·Hᵀ
-        k0, k1 = m0 / sv, m1 / sv
-        s[0] += k0 * y
-        s[1] += k1 * y
-        s[2] = ppp - k0 * m0
-        s[3] = ppv - k0 * m1
-        s[4] = pvv - k1 * m1
-
-    def step(
-        self, t_s: float, accel_xy_w: tuple[float, float] | None, gnss: GnssSample | None
-    ) -> HorizontalEstimate:
+    def step(self, t_s: float, accel_xy_w: tuple[float, float] | None, gnss: GnssSample | None) -> HorizontalEstimate:
         """Predict to t_s with the acceleration (zero if None), then fuse the GNSS position if given."""
-        sx, sy = self._ax, self._ay
-        if self._t is not None and t_s > self._t:
-            dt = t_s - self._t
-            axw, ayw = (0.0, 0.0) if accel_xy_w is None else (float(accel_xy_w[0]), float(accel_xy_w[1]))
-            self._predict(dt, axw, ayw)
+        predict = self._t is not None and t_s > self._t
+        dt = t_s - self._t if predict else 0.0
+        ax, ay = (0.0, 0.0) if accel_xy_w is None else (float(accel_xy_w[0]), float(accel_xy_w[1]))
         self._t = t_s
-        if gnss is not None and gnss.fix != "none":
+        fuse = gnss is not None and gnss.fix != "none"
+        gx = gy = r = d = 0.0
+        reset_on_fail = False
+        if fuse:
             r = gnss.sigma_h_m**2
             d = max(t_s - gnss.t_s, 0.0)  # the fix's age (the receiver's latency)
             gx, gy = gnss.pos_w.tolist()[:2]
-            yx, svx = self._innovation(sx, gx, r, d)
-            yy, svy = self._innovation(sy, gy, r, d)
-            if yx * yx <= self._gate2 * svx and yy * yy <= self._gate2 * svy:
+            # A rejected fix resets the position once the receiver has failed the gate for reset_after_s.
+            reset_on_fail = self._fail_since is not None and t_s - self._fail_since >= self.config.reset_after_s
+        q = self._q
+        pos, vel = _empty(2), _empty(2)
+        passed, std = _step(
+            self._s,
+            pos,
+            vel,
+            predict,
+            dt,
+            ax,
+            ay,
+            q * dt**3 / 3.0,  # the discrete white-acceleration noise; ** is C's pow here, not a product
+            q * dt * dt / 2.0,
+            q * dt,
+            fuse,
+            gx,
+            gy,
+            r,
+            d,
+            self._gate2,
+            reset_on_fail,
+        )
+        if fuse:
+            if passed or reset_on_fail:
                 self._fail_since = None
-                self._update(sx, yx, svx, d)
-                self._update(sy, yy, svy, d)
-            else:
-                if self._fail_since is None:
-                    self._fail_since = t_s
-                if t_s - self._fail_since >= self.config.reset_after_s:
-                    sx[0], sx[2], sx[3] = gx, r, 0.0
-                    sy[0], sy[2], sy[3] = gy, r, 0.0
-                    self._fail_since = None
-        self._est = self._report(t_s)
+            elif self._fail_since is None:
+                self._fail_since = t_s
+        self._est = _estimate(t_s, pos, vel, std)
         return self._est
+
+
+def _estimate(t_s: float, pos: np.ndarray, vel: np.ndarray, std: float) -> HorizontalEstimate:
+    """The estimate, built through the slots (a frozen dataclass's `__init__` costs twice as much)."""
+    est = _new(HorizontalEstimate)
+    _set_t(est, t_s)
+    _set_pos(est, pos)
+    _set_vel(est, vel)
+    _set_std(est, std)
+    return est
+
+
+@kernel
+def _step(
+    s: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    predict: bool,
+    dt: float,
+    ax: float,
+    ay: float,
+    q_pp: float,
+    q_pv: float,
+    q_vv: float,
+    fuse: bool,
+    gx: float,
+    gy: float,
+    r: float,
+    d: float,
+    gate2: float,
+    reset_on_fail: bool,
+) -> tuple[bool, float]:
+    """One step of both axes in place (rows of s: [p, v, Ppp, Ppv, Pvv]); fills pos, vel.
+
+    Returns whether the fix (gx, gy) passed the gate, and the larger position std.
+    """
+    if predict:
+        _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
+        _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
+    passed = False
+    if fuse:
+        yx, svx = _innovation(s[0], gx, r, d)
+        yy, svy = _innovation(s[1], gy, r, d)
+        passed = yx * yx <= gate2 * svx and yy * yy <= gate2 * svy
+        if passed:
+            _update(s[0], yx, svx, d)
+            _update(s[1], yy, svy, d)
+        elif reset_on_fail:
+            s[0, 0], s[0, 2], s[0, 3] = gx, r, 0.0
+            s[1, 0], s[1, 2], s[1, 3] = gy, r, 0.0
+    pos[0], pos[1], vel[0], vel[1] = s[0, 0], s[1, 0], s[0, 1], s[1, 1]
+    ppp = s[1, 2] if s[1, 2] > s[0, 2] else s[0, 2]  # max(x, y) as Python's builtin
+    return passed, math.sqrt(ppp)
+
+
+@kernel
+def _predict(s: np.ndarray, dt: float, a: float, q_pp: float, q_pv: float, q_vv: float) -> None:
+    """One axis over dt: p += v·dt + a·dt²/2, v += a·dt, P = F·P·Fᵀ + Q with F = [[1, dt], [0, 1]]."""
+    p, v, ppp, ppv, pvv = s[0], s[1], s[2], s[3], s[4]
+    s[0] = p + v * dt + 0.5 * a * dt * dt
+    s[1] = v + a * dt
+    s[2] = ppp + 2.0 * dt * ppv + dt * dt * pvv + q_pp
+    s[3] = ppv + dt * pvv + q_pv
+    s[4] = pvv + q_vv
+
+
+@kernel
+def _innovation(s: np.ndarray, z: float, r: float, d: float) -> tuple[float, float]:
+    """Innovation and its variance for a position taken d seconds ago: H = [1, −d]
+    (p(t − d) = p − v·d), so a late GNSS fix is compared with where the vehicle was then."""
+    return z - (s[0] - d * s[1]), s[2] - 2.0 * d * s[3] + d * d * s[4] + r
+
+
+@kernel
+def _update(s: np.ndarray, y: float, sv: float, d: float) -> None:
+    """Scalar update with H = [1, −d]: K = P·Hᵀ/S, x += K·y, P −= K·S·Kᵀ (the optimal-gain form)."""
+    ppp, ppv, pvv = s[2], s[3], s[4]
+    m0, m1 = ppp - d * ppv, ppv - d * pvv  # P·Hᵀ
+    k0, k1 = m0 / sv, m1 / sv
+    s[0] += k0 * y
+    s[1] += k1 * y
+    s[2] = ppp - k0 * m0
+    s[3] = ppv - k0 * m1
+    s[4] = pvv - k1 * m1
