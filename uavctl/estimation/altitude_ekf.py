@@ -519,14 +519,14 @@ class _AccelCheck:
         self._cfg = cfg
         self._runs = {s: _Run() for s in UNBIASED_SOURCES}
         self._last_t: dict[str, float] = {}
-        self._ready: set[str] = set()  # sources whose run is long and far out enough to be fitted
+        self.ready: set[str] = set()  # sources whose run is long and far out enough to be fitted (`detect`)
         self.imu = np.zeros(3)  # [zs, vs, a]: IMU-only height, speed and held acceleration (`_step`)
 
     def reset(self, z0: float) -> None:
         for run in self._runs.values():
             run.restart(0.0)
         self._last_t.clear()
-        self._ready.clear()
+        self.ready.clear()
         self.imu[:] = (z0, 0.0, 0.0)
 
     def reanchored(self, dz: float, dv: float, t_s: float) -> None:
@@ -557,9 +557,9 @@ class _AccelCheck:
             and t_s - run.t[0] >= self._cfg.accel_check_min_s
             and y * y >= _CHECK_NU**2 * s
         ):
-            self._ready.add(sample.source)
+            self.ready.add(sample.source)
         else:
-            self._ready.discard(sample.source)
+            self.ready.discard(sample.source)
 
     def detect(self, t_s: float) -> tuple[list[str], _Fit] | None:
         """The sources whose residuals share one significant curvature, and the best fit; or None.
@@ -569,11 +569,11 @@ class _AccelCheck:
         weighted mean); and any other fresh unbiased source must show the same drift, else the IMU is
         not the common factor.
         """
-        if not self._ready:
+        if not self.ready:
             return None
         cfg = self._cfg
         fresh = [s for s, t in self._last_t.items() if t_s - t <= cfg.reference.source_timeout_s]
-        cands = [s for s in fresh if s in self._ready]
+        cands = [s for s in fresh if s in self.ready]
         if not cands:
             return None
         fits = {}
@@ -596,7 +596,7 @@ class _AccelCheck:
                 return None
         for run in self._runs.values():
             run.restart(0.0)
-        self._ready.clear()
+        self.ready.clear()
         return cands, fits[best]
 
 
@@ -736,7 +736,7 @@ class AltitudeEkf:
             return self._est
         for sample in heights:
             latest = self._fuse(sample, t_s)
-        if self._check_accel(t_s) or latest is None:
+        if (self._check.ready and self._check_accel(t_s)) or latest is None:
             x, p = kf.x, kf.P
             latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
         health = self._health_now or self._healthy()

@@ -82,41 +82,26 @@ class HorizontalEstimator:
         dt = t_s - self._t if predict else 0.0
         ax, ay = (0.0, 0.0) if accel_xy_w is None else (float(accel_xy_w[0]), float(accel_xy_w[1]))
         self._t = t_s
-        fuse = gnss is not None and gnss.fix != "none"
-        gx = gy = r = d = 0.0
-        reset_on_fail = False
-        if fuse:
-            r = gnss.sigma_h_m**2
-            d = max(t_s - gnss.t_s, 0.0)  # the fix's age (the receiver's latency)
-            gx, gy = gnss.pos_w.tolist()[:2]
-            # A rejected fix resets the position once the receiver has failed the gate for reset_after_s.
-            reset_on_fail = self._fail_since is not None and t_s - self._fail_since >= self.config.reset_after_s
         q = self._q
+        # The discrete white-acceleration noise (** is C's pow here, not a product).
+        q_pp, q_pv, q_vv = q * dt**3 / 3.0, q * dt * dt / 2.0, q * dt
         pos, vel = _empty(2), _empty(2)
-        passed, std = _step(
-            self._s,
-            pos,
-            vel,
-            predict,
-            dt,
-            ax,
-            ay,
-            q * dt**3 / 3.0,  # the discrete white-acceleration noise; ** is C's pow here, not a product
-            q * dt * dt / 2.0,
-            q * dt,
-            fuse,
-            gx,
-            gy,
-            r,
-            d,
-            self._gate2,
-            reset_on_fail,
+        if gnss is None or gnss.fix == "none":
+            std = _advance(self._s, pos, vel, predict, dt, ax, ay, q_pp, q_pv, q_vv)
+            self._est = _estimate(t_s, pos, vel, std)
+            return self._est
+        r = gnss.sigma_h_m**2
+        d = max(t_s - gnss.t_s, 0.0)  # the fix's age (the receiver's latency)
+        gx, gy = gnss.pos_w.tolist()[:2]
+        # A rejected fix resets the position once the receiver has failed the gate for reset_after_s.
+        reset_on_fail = self._fail_since is not None and t_s - self._fail_since >= self.config.reset_after_s
+        passed, std = _advance_and_fuse(
+            self._s, pos, vel, predict, dt, ax, ay, q_pp, q_pv, q_vv, gx, gy, r, d, self._gate2, reset_on_fail
         )
-        if fuse:
-            if passed or reset_on_fail:
-                self._fail_since = None
-            elif self._fail_since is None:
-                self._fail_since = t_s
+        if passed or reset_on_fail:
+            self._fail_since = None
+        elif self._fail_since is None:
+            self._fail_since = t_s
         self._est = _estimate(t_s, pos, vel, std)
         return self._est
 
@@ -132,7 +117,7 @@ def _estimate(t_s: float, pos: np.ndarray, vel: np.ndarray, std: float) -> Horiz
 
 
 @kernel
-def _step(
+def _advance(
     s: np.ndarray,
     pos: np.ndarray,
     vel: np.ndarray,
@@ -143,7 +128,29 @@ def _step(
     q_pp: float,
     q_pv: float,
     q_vv: float,
-    fuse: bool,
+) -> float:
+    """A step without a fix, in place (rows of s: [p, v, Ppp, Ppv, Pvv]); fills pos, vel and returns
+    the larger position std."""
+    if predict:
+        _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
+        _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
+    pos[0], pos[1], vel[0], vel[1] = s[0, 0], s[1, 0], s[0, 1], s[1, 1]
+    ppp = s[1, 2] if s[1, 2] > s[0, 2] else s[0, 2]  # max(x, y) as Python's builtin
+    return math.sqrt(ppp)
+
+
+@kernel
+def _advance_and_fuse(
+    s: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    predict: bool,
+    dt: float,
+    ax: float,
+    ay: float,
+    q_pp: float,
+    q_pv: float,
+    q_vv: float,
     gx: float,
     gy: float,
     r: float,
@@ -151,27 +158,21 @@ def _step(
     gate2: float,
     reset_on_fail: bool,
 ) -> tuple[bool, float]:
-    """One step of both axes in place (rows of s: [p, v, Ppp, Ppv, Pvv]); fills pos, vel.
-
-    Returns whether the fix (gx, gy) passed the gate, and the larger position std.
-    """
+    """`_advance` with the fix (gx, gy) fused behind the gate, or the position reset to it if it fails
+    and `reset_on_fail`; returns whether it passed, and the larger position std."""
     if predict:
         _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
         _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
-    passed = False
-    if fuse:
-        yx, svx = _innovation(s[0], gx, r, d)
-        yy, svy = _innovation(s[1], gy, r, d)
-        passed = yx * yx <= gate2 * svx and yy * yy <= gate2 * svy
-        if passed:
-            _update(s[0], yx, svx, d)
-            _update(s[1], yy, svy, d)
-        elif reset_on_fail:
-            s[0, 0], s[0, 2], s[0, 3] = gx, r, 0.0
-            s[1, 0], s[1, 2], s[1, 3] = gy, r, 0.0
-    pos[0], pos[1], vel[0], vel[1] = s[0, 0], s[1, 0], s[0, 1], s[1, 1]
-    ppp = s[1, 2] if s[1, 2] > s[0, 2] else s[0, 2]  # max(x, y) as Python's builtin
-    return passed, math.sqrt(ppp)
+    yx, svx = _innovation(s[0], gx, r, d)
+    yy, svy = _innovation(s[1], gy, r, d)
+    passed = yx * yx <= gate2 * svx and yy * yy <= gate2 * svy
+    if passed:
+        _update(s[0], yx, svx, d)
+        _update(s[1], yy, svy, d)
+    elif reset_on_fail:
+        s[0, 0], s[0, 2], s[0, 3] = gx, r, 0.0
+        s[1, 0], s[1, 2], s[1, 3] = gy, r, 0.0
+    return passed, _advance(s, pos, vel, False, dt, ax, ay, q_pp, q_pv, q_vv)
 
 
 @kernel
