@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from pydantic import ValidationError
 
+import uavctl
 from uavctl.estimation import HorizontalConfig, HorizontalEstimator
 from uavctl.messages import GnssSample
 
@@ -99,3 +104,32 @@ def test_estimate_before_the_first_step_and_no_fix() -> None:
     with pytest.raises(ValidationError, match="gate_sigma"):
         HorizontalConfig(gate_sigma=0.0)
 
+
+_JIT_SCRIPT = """
+import numpy as np
+from uavctl.estimation import HorizontalEstimator
+from uavctl.messages import GnssSample
+rng = np.random.default_rng(8)
+est = HorizontalEstimator()
+out = []
+for k in range(900):
+    t = k * 0.01
+    gnss = None
+    if k % 10 == 0:
+        jump = 3.0 if 300 <= k < 900 else 0.0  # rejected, then accepted by the reset after 5 s
+        pos = np.array([jump + 0.02 * rng.normal(), 0.02 * rng.normal(), 1.0])
+        gnss = GnssSample(t - 0.05, pos, "rtk_fixed", 0.02, 0.03)
+    e = est.step(t, rng.normal(0.0, 0.1, 2), gnss)
+    out += [*e.pos_xy_m, *e.vel_xy_mps, e.pos_std_m]
+print(np.array(out).tobytes().hex())
+"""
+
+
+def test_compiled_kernels_equal_interpreted() -> None:
+    # GIVEN predictions, late fixes, rejections and a reset: numba's kernels and NUMBA_DISABLE_JIT=1 agree
+    runs = []
+    for disable in ("0", "1"):
+        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONPATH": str(Path(uavctl.__file__).parents[1])}
+        done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
+        runs.append(done.stdout)
+    assert runs[0] == runs[1]
