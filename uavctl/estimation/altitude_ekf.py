@@ -402,7 +402,8 @@ class AltitudeFilter(ExtendedKalmanFilter):
     """filterpy's EKF with the paper's second-order prediction (eq. 17) and a scalar update.
 
     filterpy's object holds x, P, F, Q, K, y and S; `predict` and `update_scalar` replace its
-    general-purpose methods by the kernels above, which update x, P and K in place.
+    general-purpose methods by the kernels above, which update x, P and K in place. `AltitudeEkf.step`
+    runs a whole step on these arrays in one kernel call (`_step`) and one per height sample.
     """
 
     def __init__(self) -> None:
@@ -431,12 +432,6 @@ class AltitudeFilter(ExtendedKalmanFilter):
     def predict(self, u: object = 0) -> None:
         """Eq. 17 for X, P = F·P·Fᵀ + Q (eq. 20 with Ω = F), in place (no prior copies kept)."""
         _predict(self.x, self.P, self.F, self.Q, self.dt, self._fp)
-
-    def innovation(self, z: float, h: np.ndarray, r: float) -> tuple[float, float]:
-        """Innovation y = z − h·x and its variance S = h·P·hᵀ + r, for the gate."""
-        if id(h) in _UNIT_ROWS:
-            return _innovation(self.x, self.P, h, z, r)
-        return z - (h @ self.x).item(), (h @ self.P @ h.T).item() + r
 
     def update_scalar(self, z: float, h: np.ndarray, r: float) -> None:
         """filterpy's `update` specialised for one scalar measurement with a linear row `h` (1x6).
