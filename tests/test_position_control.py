@@ -1,19 +1,14 @@
 """Cruise: tilt mapping (signs and exactness), tilt limit, the waypoint plan, a point-mass cruise."""
 
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import uavctl
 from uavctl.control.gains import PositionGains, load_tuned_gains
-from uavctl.control.position import PositionController, WaypointPlan, _hypot, yaw_toward
+from uavctl.control.position import PositionController, WaypointPlan, yaw_toward
 from uavctl.messages import HorizontalEstimate
 
 G = 9.81
@@ -134,41 +129,3 @@ def test_position_controller_never_returns_nan(samples):
     for x, y, vx, vy, yaw in samples:
         roll, pitch = ctrl.update((1.0, -2.0), hest(x, y, vx / 100, vy / 100), yaw)
         assert math.isfinite(roll) and math.isfinite(pitch)
-
-
-def test_hypot_port_equals_cpython_hypot():
-    # GIVEN random pairs over many scales and the special values: the kernel's hypot is Python's, bit for bit
-    rng = np.random.default_rng(6)
-    xy = rng.normal(size=(2, 20000)) * rng.choice([1e-300, 1e-3, 1.0, 30.0, 1e300], (2, 20000))
-    pairs = list(zip(*xy.tolist(), strict=True))
-    special = [0.0, -0.0, 5e-324, 1e-310, 2.2250738585072014e-308, 1.0, 3.0, 4.0, 1e308, math.inf, -math.inf, math.nan]
-    pairs += [(a, b) for a in special for b in special]
-    for a, b in pairs:
-        ours, ref = _hypot(a, b), math.hypot(a, b)
-        assert ours == ref or (math.isnan(ours) and math.isnan(ref)), (a, b)
-
-
-_JIT_SCRIPT = """
-import numpy as np
-from uavctl.control.gains import PositionGains
-from uavctl.control.position import PositionController
-from uavctl.messages import HorizontalEstimate
-rng = np.random.default_rng(7)
-ctrl = PositionController(PositionGains(), 0.02)
-out = []
-for k in range(300):
-    s = (0.01, 0.3, 3.0, 30.0)[k % 4]
-    est = HorizontalEstimate(0.0, rng.normal(size=2) * s, rng.normal(size=2) * s, 0.02)
-    out += ctrl.update(rng.normal(size=2) * s, est, float(rng.normal()))
-print(np.array(out).tobytes().hex(), ctrl.integral.tobytes().hex())
-"""
-
-
-def test_compiled_kernel_equals_interpreted():
-    # GIVEN saturating and integrating cases: numba's kernel and NUMBA_DISABLE_JIT=1 agree exactly
-    runs = []
-    for disable in ("0", "1"):
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONPATH": str(Path(uavctl.__file__).parents[1])}
-        done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
-        runs.append(done.stdout)
-    assert runs[0] == runs[1]

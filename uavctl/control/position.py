@@ -14,14 +14,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from fractions import Fraction
-
-import numpy as np
-from numba import types
-from numba.extending import intrinsic, overload
 
 from uavctl.control.gains import PositionGains
-from uavctl.jit import kernel
 from uavctl.messages import HorizontalEstimate
 
 
@@ -86,124 +80,6 @@ def yaw_toward(
     return math.atan2(dy, dx)
 
 
-def _fma(a: float, b: float, c: float) -> float:
-    """a·b + c rounded once (C's fma, with which CPython's hypot squares exactly).
-
-    Interpreted (NUMBA_DISABLE_JIT=1) it is computed exactly in rationals and rounded; compiled kernels
-    use the hardware instruction (`_fma_jit`). (altitude_ekf.py has the same; a kernel calls only what
-    its own file defines, as numba's cache does not notice changes in other files.)
-    """
-    if a == 0.0 or b == 0.0 or not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
-        return a * b + c  # a zero product is exact, so is this sum (and its sign of zero)
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-@intrinsic
-def _llvm_fma(typingctx, a, b, c):
-    """llvm.fma.f64: one correctly rounded a·b + c."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-    return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-
-@overload(_fma)
-def _fma_jit(a, b, c):
-    return lambda a, b, c: _llvm_fma(a, b, c)
-
-
-_DBL_MIN = 2.2250738585072014e-308  # the smallest normal double
-
-
-@kernel
-def _norm(x: float, y: float, e: int) -> float:
-    """CPython's vector_norm for two finite values of which the larger is m·2^e (0.5 <= m < 1).
-
-    Lossless scaling by 2^−e, exact squares (hi + lo = v² with an fma), a compensated sum started at 1
-    (so that |csum| >= each square), the root, and one differential correction
-    h += (Σv² − h²)/(2h), the Σv² − h² computed in the same doubled precision.
-    """
-    scale = math.ldexp(1.0, -e)
-    csum, frac1, frac2 = 1.0, 0.0, 0.0
-    for v in (x, y):
-        v *= scale
-        hi = v * v
-        frac1 += _fma(v, v, -hi)
-        s = csum + hi
-        frac2 += hi - (s - csum)
-        csum = s
-    h = math.sqrt(csum - 1.0 + (frac1 + frac2))
-    hi = -h * h
-    frac1 += _fma(-h, h, -hi)
-    s = csum + hi
-    frac2 += hi - (s - csum)
-    csum = s
-    h += (csum - 1.0 + (frac1 + frac2)) / (2.0 * h)
-    return h / scale
-
-
-@kernel
-def _hypot(x: float, y: float) -> float:
-    """math.hypot(x, y) as CPython 3.11 computes it (Modules/mathmodule.c, math_hypot and vector_norm).
-
-    numba's math.hypot is libm's, which differs from CPython's in the last bit for about 0.4 % of
-    inputs; this port agreed with CPython on 16 million random pairs and the special values.
-    """
-    x, y = abs(x), abs(y)
-    m = 0.0
-    if x > m:
-        m = x
-    if y > m:
-        m = y
-    if math.isinf(m):
-        return m
-    if math.isnan(x) or math.isnan(y):
-        return math.nan
-    if m == 0.0:
-        return m
-    e = math.frexp(m)[1]
-    if e < -1023:  # subnormal: 2^−e would overflow, so scale up by 1/DBL_MIN first
-        return _DBL_MIN * _norm(x / _DBL_MIN, y / _DBL_MIN, math.frexp(m / _DBL_MIN)[1])
-    return _norm(x, y, e)
-
-
-@kernel
-def _control(
-    c: np.ndarray, integral: np.ndarray, sp_x: float, sp_y: float, pos: np.ndarray, vel: np.ndarray, yaw: float
-) -> tuple[float, float]:
-    """`PositionController.update` in place on the integral [ix, iy]; c = the controller's parameters
-    (`PositionController.params`). Python's min/max are written out as its builtins evaluate them."""
-    pos_p, vel_p, vel_i, dt, i_limit, i_zone2, vel_max, acc_max, g = c
-    px, py = sp_x - pos[0], sp_y - pos[1]
-    vx_sp = pos_p * px
-    vy_sp = pos_p * py
-    v = _hypot(vx_sp, vy_sp)
-    if v > vel_max:
-        vx_sp *= vel_max / v
-        vy_sp *= vel_max / v
-    ex, ey = vx_sp - vel[0], vy_sp - vel[1]
-    ax = vel_p * ex + integral[0]
-    ay = vel_p * ey + integral[1]
-    a = _hypot(ax, ay)
-    near = px * px + py * py <= i_zone2
-    # Saturated: keep the direction, and integrate only where it unwinds (clamping anti-windup).
-    integrate = near
-    if a > acc_max:
-        ax *= acc_max / a
-        ay *= acc_max / a
-        integrate = near and ex * ax + ey * ay < 0.0
-    if integrate:
-        k = vel_i * dt
-        for i, e in ((0, ex), (1, ey)):
-            u = integral[i] + k * e
-            u = -i_limit if -i_limit > u else u
-            integral[i] = i_limit if i_limit < u else u
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    a_fwd = cy * ax + sy * ay
-    a_left = -sy * ax + cy * ay
-    pitch = math.atan2(a_fwd, g)
-    roll = math.atan2(-a_left * math.cos(pitch), g)
-    return roll, pitch
-
-
 class PositionController:
     """Roll and pitch setpoints (rad) that bring the estimated horizontal position to a setpoint."""
 
@@ -219,29 +95,45 @@ class PositionController:
         self.i_zone2 = gains.vel_i_zone_m**2
         self.vel_max = gains.vel_max_mps
         self.acc_max = min(gains.acc_max_mps2, g * math.tan(gains.tilt_max_rad))
-        self.params = np.array(
-            [
-                self.pos_p,
-                self.vel_p,
-                self.vel_i,
-                self.dt,
-                self.i_limit,
-                self.i_zone2,
-                self.vel_max,
-                self.acc_max,
-                self.g,
-            ]
-        )
-        self.integral = np.zeros(2)  # m/s², the velocity loop's integral terms (x, y)
+        self.ix = 0.0  # m/s², integral terms of the velocity loop
+        self.iy = 0.0
 
     def reset(self) -> None:
         """Clear the velocity loop's integral."""
-        self.integral[:] = 0.0
+        self.ix = self.iy = 0.0
 
     def update(self, pos_sp_xy: Sequence[float], est: HorizontalEstimate, yaw_rad: float) -> tuple[float, float]:
-        """Position setpoint (x, y) in m, estimate, estimated yaw (rad) -> (roll_sp, pitch_sp), rad.
+        """Position setpoint (x, y) in m, estimate, estimated yaw (rad) -> (roll_sp, pitch_sp), rad."""
+        x, y = est.pos_xy_m.tolist()
+        vx, vy = est.vel_xy_mps.tolist()
+        px, py = pos_sp_xy[0] - x, pos_sp_xy[1] - y
+        vx_sp = self.pos_p * px
+        vy_sp = self.pos_p * py
+        v = math.hypot(vx_sp, vy_sp)
+        if v > self.vel_max:
+            vx_sp *= self.vel_max / v
+            vy_sp *= self.vel_max / v
+        ex, ey = vx_sp - vx, vy_sp - vy
+        ax = self.vel_p * ex + self.ix
+        ay = self.vel_p * ey + self.iy
+        a = math.hypot(ax, ay)
+        near = px * px + py * py <= self.i_zone2
+        if a > self.acc_max:
+            # Saturated: keep the direction, and integrate only where it unwinds (clamping anti-windup).
+            ax *= self.acc_max / a
+            ay *= self.acc_max / a
+            if near and ex * ax + ey * ay < 0.0:
+                self._integrate(ex, ey)
+        elif near:
+            self._integrate(ex, ey)
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+        a_fwd = c * ax + s * ay
+        a_left = -s * ax + c * ay
+        pitch = math.atan2(a_fwd, self.g)
+        roll = math.atan2(-a_left * math.cos(pitch), self.g)
+        return roll, pitch
 
-        Position P -> velocity PI (integral separation: only within `vel_i_zone_m`) -> acceleration
-        limited to `acc_max` -> roll and pitch (module docstring).
-        """
-        return _control(self.params, self.integral, pos_sp_xy[0], pos_sp_xy[1], est.pos_xy_m, est.vel_xy_mps, yaw_rad)
+    def _integrate(self, ex: float, ey: float) -> None:
+        k, lim = self.vel_i * self.dt, self.i_limit
+        self.ix = min(max(self.ix + k * ex, -lim), lim)
+        self.iy = min(max(self.iy + k * ey, -lim), lim)
