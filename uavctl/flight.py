@@ -164,6 +164,8 @@ class Flight:
         sp_xy = start[:2].copy()
         z_sp = altitude_at(scn.setpoints, 0.0)
         att_i = 0
+        schedule = self.att_schedule
+        next_att_t = schedule[0][0] if schedule else math.inf  # time of the next attitude setpoint step
         feed_back = getattr(self.attitude_ctrl, "applied", None)
         attitude_source = self.ahrs if self.ahrs is not None else self.truth_attitude
         ekf, complementary, raw = (self.altitude[name] for name in ("ekf", "complementary", "raw"))
@@ -171,6 +173,8 @@ class Flight:
         # the newest measurement of each height sensor since the last log row (NaN: none)
         last_baro = last_gnss = last_range = math.nan
         last_fix = 0
+        last_health: dict[str, bool] | None = None
+        health_row: list[bool] = []
         row = 0
         # the 500 Hz calls, bound once (an attribute lookup per call adds up at this rate)
         poll, disturb = self.sensors.poll, self.disturbances.apply
@@ -238,11 +242,12 @@ class Flight:
             if self.plan is None:
                 if k % p_hgt == 0 or k % p_log == 0:  # the only ticks that read z_sp
                     z_sp = altitude_at(scn.setpoints, t)
-                while att_i < len(self.att_schedule) and self.att_schedule[att_i][0] <= t:
-                    sp_euler = np.array(self.att_schedule[att_i][1])
+                while t >= next_att_t:
+                    sp_euler = np.array(schedule[att_i][1])
                     att_i += 1
+                    next_att_t = schedule[att_i][0] if att_i < len(schedule) else math.inf
             if flying and self.position_mode and k % p_pos == 0:
-                x, y = hor_est.pos_xy_m
+                x, y = hor_est.pos_xy_m.tolist()
                 yaw_sp = yaw_hold
                 if self.plan is not None:
                     wx, wy, z_sp = self.plan.update(t, x, y, alt_est.z_m)
@@ -300,7 +305,10 @@ class Flight:
                 ]
                 last_baro = last_gnss = last_range = math.nan
                 last_fix = 0
-                log.health[row] = [alt_est.health.get(n, False) for n in health_names]
+                if alt_est.health is not last_health:  # estimators share the dict until a health changes
+                    last_health = alt_est.health
+                    health_row = [last_health.get(n, False) for n in health_names]
+                log.health[row] = health_row
                 row += 1
                 log.n = row
                 if sink is not None and (row - sent) * p_log * dt >= 0.1:
