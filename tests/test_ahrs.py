@@ -220,24 +220,6 @@ def test_messages_do_not_change_after_later_samples() -> None:
     assert len(xy) == 2 and all(isinstance(v, float) for v in xy) and isinstance(est.accel_up_mps2, float)
 
 
-def test_fast_message_is_the_constructed_message() -> None:
-    # _message sets AttitudeEstimate's slots directly: it must set every field, as the constructor does.
-    from dataclasses import fields
-
-    from uavctl.estimation.attitude import _message
-    from uavctl.messages import AttitudeEstimate
-
-    names = [f.name for f in fields(AttitudeEstimate)]
-    assert names == ["t_s", "quat_wb", "euler_rad", "omega_b", "accel_up_mps2", "source"]
-    o = np.arange(13.0)
-    fast = _message(1.5, o, -0.25, "ahrs")
-    ref = AttitudeEstimate(1.5, o[0:4], o[4:7], o[7:10], -0.25, "ahrs")
-    assert type(fast) is AttitudeEstimate
-    for name in names:
-        a, b = getattr(fast, name), getattr(ref, name)
-        assert (a.tolist() == b.tolist()) if isinstance(a, np.ndarray) else a == b
-
-
 _KERNEL_RUN = """
 import math, numpy as np
 from uavctl.estimation import Ahrs, AhrsConfig, TruthAttitude

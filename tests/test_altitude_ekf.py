@@ -8,7 +8,7 @@ import os
 import subprocess
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -28,15 +28,14 @@ from uavctl.estimation import (
     make_altitude_estimator,
     make_altitude_estimators,
 )
-from uavctl.estimation.altitude_ekf import AltitudeFilter, _matmul, fma
+from uavctl.estimation.altitude_ekf import AltitudeFilter, _matmul
 from uavctl.estimation.heights import (
     ReferenceConfig,
     ReferenceSelector,
-    altitude_estimate,
     from_baro,
     from_gnss,
-    height_sample,
 )
+from uavctl.jit import fma
 from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, RangeSample
 
 DT = 0.01  # s, estimator step (100 Hz)
@@ -427,16 +426,6 @@ def test_compiled_kernels_equal_interpreted() -> None:
         done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
         runs.append(done.stdout)
     assert runs[0] == runs[1]
-
-
-def test_fast_estimate_equals_constructor() -> None:
-    args = (1.0, 2.0, 3.0, 4.0, 0.5, 0.25, "rtk", {"rtk": True})
-    assert altitude_estimate(*args) == AltitudeEstimate(*args)
-    # every field is set (a field added to the message must be added to the fast constructor)
-    assert len(fields(AltitudeEstimate)) == len(args)
-    sample = (1.0, "baro", 2.0, 0.3)
-    assert height_sample(*sample) == HeightSample(*sample)
-    assert len(fields(HeightSample)) == len(sample)
 
 
 def test_prediction_is_constant_acceleration_kinematics() -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import subprocess
@@ -16,7 +15,6 @@ from pydantic import ValidationError
 
 from uavctl.config import RatesConfig
 from uavctl.interference import RtkFixLoss
-from uavctl.messages import BaroSample, GnssSample, ImuSample, MagSample, Measurements, RangeSample
 from uavctl.plant import Plant
 from uavctl.sensors import (
     BaroConfig,
@@ -26,14 +24,8 @@ from uavctl.sensors import (
     SensorsConfig,
     SensorSuite,
     UltrasonicConfig,
-    baro_sample,
-    gnss_sample,
-    imu_sample,
     isa_altitude_m,
     isa_pressure_pa,
-    mag_sample,
-    measurements,
-    range_sample,
 )
 
 TRUTH = {
@@ -336,7 +328,7 @@ def key(sample: object) -> tuple:
     """A sample's fields as exact Python values (arrays as tuples of floats), for bit-exact comparison."""
     return tuple(
         tuple(v.tolist()) if isinstance(v, np.ndarray) else v
-        for v in (getattr(sample, f.name) for f in dataclasses.fields(sample))
+        for v in (getattr(sample, f) for f in sample._fields)
     )
 
 
@@ -426,24 +418,6 @@ def test_on_the_real_plant_at_hover_the_samples_read_the_true_state():
 
 
 # --- the fast paths ---------------------------------------------------------------------------------
-
-
-def test_fast_message_constructors_build_the_same_messages():
-    a, g = np.array([1.0, 2.0, 3.0]), np.array([4.0, 5.0, 6.0])
-    imu = ImuSample(0.5, a, g)
-    assert key(imu_sample(0.5, a, g)) == key(imu)
-    assert measurements(imu) == Measurements(imu)
-    assert measurements(None, None, None, None, RangeSample(0.5, 1.0)) == Measurements(range=RangeSample(0.5, 1.0))
-    assert {f.name for f in dataclasses.fields(Measurements)} == {"imu", "mag", "baro", "gnss", "range"}
-    assert {f.name for f in dataclasses.fields(ImuSample)} == {"t_s", "accel_b", "gyro_b"}
-    assert key(mag_sample(0.5, a)) == key(MagSample(0.5, a))
-    assert baro_sample(0.5, 2.0) == BaroSample(0.5, 2.0)
-    assert key(gnss_sample(0.5, a, "gnss", 1.0, 1.5)) == key(GnssSample(0.5, a, "gnss", 1.0, 1.5))
-    assert range_sample(0.5, 1.0) == RangeSample(0.5, 1.0)
-    assert {f.name for f in dataclasses.fields(MagSample)} == {"t_s", "field_b"}
-    assert {f.name for f in dataclasses.fields(BaroSample)} == {"t_s", "height_m"}
-    assert {f.name for f in dataclasses.fields(GnssSample)} == {"t_s", "pos_w", "fix", "sigma_h_m", "sigma_v_m"}
-    assert {f.name for f in dataclasses.fields(RangeSample)} == {"t_s", "range_m"}
 
 
 def test_delivered_imu_samples_never_change_over_several_output_blocks():

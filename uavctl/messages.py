@@ -1,15 +1,20 @@
-"""Frozen messages that cross stage boundaries (plant -> sensors -> estimators -> controllers -> mixer).
+"""Immutable messages that cross stage boundaries (plant -> sensors -> estimators -> controllers -> mixer).
 
 Frames: world is MuJoCo's (x forward, y left, z up, ENU-like); body is FLU. Quaternions are w-first
 and rotate body vectors into the world. Euler angles are ZYX (yaw, then pitch, then roll), in
 radians; with z up, a positive pitch tilts the nose down and accelerates the vehicle along +x.
 Every field says its unit and frame. Arrays are numpy float64 and are not to be mutated.
+
+They are NamedTuples rather than frozen dataclasses: several are built at the IMU rate (500 Hz), and a
+NamedTuple is made in a quarter of the time a frozen dataclass's `__init__` takes (it sets each field
+through `object.__setattr__`); both refuse attribute assignment.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Literal
+from collections.abc import Mapping
+from types import MappingProxyType
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -17,8 +22,7 @@ HeightSource = Literal["ultrasonic", "rtk", "gnss", "baro", "none"]
 GnssFix = Literal["rtk_fixed", "gnss", "none"]
 
 
-@dataclass(frozen=True, slots=True)
-class TrueState:
+class TrueState(NamedTuple):
     """The plant's true state. Only the plant, the sensors and the metrics may read it."""
 
     t_s: float  # s, simulation time
@@ -31,8 +35,7 @@ class TrueState:
     range_m: float  # m, true rangefinder distance along body -z; -1 when nothing is hit
 
 
-@dataclass(frozen=True, slots=True)
-class ImuSample:
+class ImuSample(NamedTuple):
     """Accelerometer + gyro sample, body frame (FLU)."""
 
     t_s: float  # s, time the sample was taken
@@ -40,24 +43,21 @@ class ImuSample:
     gyro_b: np.ndarray  # rad/s, (3,)
 
 
-@dataclass(frozen=True, slots=True)
-class MagSample:
+class MagSample(NamedTuple):
     """Magnetometer sample, body frame."""
 
     t_s: float  # s
     field_b: np.ndarray  # tesla (as MuJoCo's magnetometer), (3,)
 
 
-@dataclass(frozen=True, slots=True)
-class BaroSample:
+class BaroSample(NamedTuple):
     """Barometric height: the pressure altitude referenced so that it reads the start height at t=0."""
 
     t_s: float  # s
     height_m: float  # m, world z of the body origin as the barometer sees it
 
 
-@dataclass(frozen=True, slots=True)
-class GnssSample:
+class GnssSample(NamedTuple):
     """RTK / GNSS position with its fix status and the receiver's stated accuracy."""
 
     t_s: float  # s
@@ -67,16 +67,14 @@ class GnssSample:
     sigma_v_m: float  # m, stated vertical 1-sigma
 
 
-@dataclass(frozen=True, slots=True)
-class RangeSample:
+class RangeSample(NamedTuple):
     """Ultrasonic range along the body -z axis; only produced inside the valid window."""
 
     t_s: float  # s
     range_m: float  # m
 
 
-@dataclass(frozen=True, slots=True)
-class Measurements:
+class Measurements(NamedTuple):
     """What the sensors deliver at one tick. None means no new sample (not due, or lost)."""
 
     imu: ImuSample | None = None
@@ -86,8 +84,7 @@ class Measurements:
     range: RangeSample | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class HeightSample:
+class HeightSample(NamedTuple):
     """One height observation, already expressed as world z of the body origin."""
 
     t_s: float  # s
@@ -96,8 +93,7 @@ class HeightSample:
     sigma_m: float  # m, 1-sigma the estimator should assume
 
 
-@dataclass(frozen=True, slots=True)
-class AttitudeEstimate:
+class AttitudeEstimate(NamedTuple):
     """Attitude and body rates as estimated (or, when `source == "truth"`, copied from the plant)."""
 
     t_s: float  # s
@@ -108,8 +104,7 @@ class AttitudeEstimate:
     source: str  # "ahrs" or "truth"
 
 
-@dataclass(frozen=True, slots=True)
-class AltitudeEstimate:
+class AltitudeEstimate(NamedTuple):
     """Height estimate with its uncertainty, the active height source and each sensor's health."""
 
     t_s: float  # s
@@ -119,11 +114,10 @@ class AltitudeEstimate:
     z_std_m: float  # m, 1-sigma
     vz_std_mps: float  # m/s, 1-sigma
     source: HeightSource  # active height reference
-    health: dict[str, bool] = field(default_factory=dict)  # sensor name -> healthy (not declared faulty)
+    health: Mapping[str, bool] = MappingProxyType({})  # sensor name -> healthy (not declared faulty)
 
 
-@dataclass(frozen=True, slots=True)
-class HorizontalEstimate:
+class HorizontalEstimate(NamedTuple):
     """Horizontal position and velocity estimate, world frame."""
 
     t_s: float  # s
@@ -132,8 +126,7 @@ class HorizontalEstimate:
     pos_std_m: float  # m, 1-sigma (larger of the two axes)
 
 
-@dataclass(frozen=True, slots=True)
-class ThrustTorque:
+class ThrustTorque(NamedTuple):
     """Collective thrust along body +z and body torques: what the mixer turns into rotor thrusts."""
 
     collective_n: float  # N, along body +z

@@ -209,82 +209,6 @@ def _baro_height(z: float, w: float, drift: float, site: float, lsb: float) -> f
     return float(isa_altitude_m(_quantize(isa_pressure_pa(z + site) + drift + w, lsb)) - site)
 
 
-# --- message builders ----------------------------------------------------------------------------
-# A frozen dataclass's __init__ sets each field through object.__setattr__ (~0.1 us a field). These
-# build the same objects by setting the slots directly, about twice as fast (no other __init__ logic
-# is skipped: the messages have no __post_init__; tests/test_sensors.py checks they equal the originals).
-_new = object.__new__
-_IMU_T, _IMU_ACCEL, _IMU_GYRO = ImuSample.t_s.__set__, ImuSample.accel_b.__set__, ImuSample.gyro_b.__set__
-_MAG_T, _MAG_FIELD = MagSample.t_s.__set__, MagSample.field_b.__set__
-_BARO_T, _BARO_H = BaroSample.t_s.__set__, BaroSample.height_m.__set__
-_GNSS_T, _GNSS_POS, _GNSS_FIX = GnssSample.t_s.__set__, GnssSample.pos_w.__set__, GnssSample.fix.__set__
-_GNSS_SH, _GNSS_SV = GnssSample.sigma_h_m.__set__, GnssSample.sigma_v_m.__set__
-_RANGE_T, _RANGE_R = RangeSample.t_s.__set__, RangeSample.range_m.__set__
-_M_IMU, _M_MAG, _M_BARO = Measurements.imu.__set__, Measurements.mag.__set__, Measurements.baro.__set__
-_M_GNSS, _M_RANGE = Measurements.gnss.__set__, Measurements.range.__set__
-
-
-def imu_sample(t_s: float, accel_b: np.ndarray, gyro_b: np.ndarray) -> ImuSample:
-    """ImuSample(t_s, accel_b, gyro_b), built without the frozen __init__."""
-    msg = _new(ImuSample)
-    _IMU_T(msg, t_s)
-    _IMU_ACCEL(msg, accel_b)
-    _IMU_GYRO(msg, gyro_b)
-    return msg
-
-
-def mag_sample(t_s: float, field_b: np.ndarray) -> MagSample:
-    """MagSample(t_s, field_b), built without the frozen __init__."""
-    msg = _new(MagSample)
-    _MAG_T(msg, t_s)
-    _MAG_FIELD(msg, field_b)
-    return msg
-
-
-def baro_sample(t_s: float, height_m: float) -> BaroSample:
-    """BaroSample(t_s, height_m), built without the frozen __init__."""
-    msg = _new(BaroSample)
-    _BARO_T(msg, t_s)
-    _BARO_H(msg, height_m)
-    return msg
-
-
-def gnss_sample(t_s: float, pos_w: np.ndarray, fix: str, sigma_h_m: float, sigma_v_m: float) -> GnssSample:
-    """GnssSample(t_s, pos_w, fix, sigma_h_m, sigma_v_m), built without the frozen __init__."""
-    msg = _new(GnssSample)
-    _GNSS_T(msg, t_s)
-    _GNSS_POS(msg, pos_w)
-    _GNSS_FIX(msg, fix)
-    _GNSS_SH(msg, sigma_h_m)
-    _GNSS_SV(msg, sigma_v_m)
-    return msg
-
-
-def range_sample(t_s: float, range_m: float) -> RangeSample:
-    """RangeSample(t_s, range_m), built without the frozen __init__."""
-    msg = _new(RangeSample)
-    _RANGE_T(msg, t_s)
-    _RANGE_R(msg, range_m)
-    return msg
-
-
-def measurements(
-    imu: ImuSample | None,
-    mag: MagSample | None = None,
-    baro: BaroSample | None = None,
-    gnss: GnssSample | None = None,
-    rng: RangeSample | None = None,
-) -> Measurements:
-    """Measurements(imu, mag, baro, gnss, rng), built without the frozen __init__."""
-    msg = _new(Measurements)
-    _M_IMU(msg, imu)
-    _M_MAG(msg, mag)
-    _M_BARO(msg, baro)
-    _M_GNSS(msg, gnss)
-    _M_RANGE(msg, rng)
-    return msg
-
-
 # --- the sensors ---------------------------------------------------------------------------------
 
 
@@ -489,7 +413,7 @@ class _Imu(_Sensor):
         _imu_clean(noise.total, i, self._lsb, self._out, j, self._truth())
         self._j = j + 1
         h = self._halves
-        return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1])
+        return ImuSample(k * self._dt, h[2 * j], h[2 * j + 1])
 
     def _disturbed(self, k: int) -> tuple[ImuSample | None, int]:
         if self._j > _IMU_ROWS:
@@ -505,7 +429,7 @@ class _Imu(_Sensor):
         _imu_effects(noise.bias, noise.white, i, self._lsb, packed, self._out, j, self._truth())
         self._j = j + 1
         h = self._halves
-        return imu_sample(k * self._dt, h[2 * j], h[2 * j + 1]), fx.extra_ticks
+        return ImuSample(k * self._dt, h[2 * j], h[2 * j + 1]), fx.extra_ticks
 
 
 class _Mag(_Sensor):
@@ -522,7 +446,7 @@ class _Mag(_Sensor):
         noise = self._noise
         i = noise.advance()
         values = self._held = self._plant.mag_b + noise.total[i]  # a new array: truth + bias + white per axis
-        return mag_sample(k * self._dt, values)
+        return MagSample(k * self._dt, values)
 
     def _measure(self, t: float, fx: Effects) -> list[float]:
         noise = self._noise
@@ -531,7 +455,7 @@ class _Mag(_Sensor):
         return [x + o + b + s * w for x, o, b, s, w in zip(truth, fx.offset, bias, fx.scale, white, strict=True)]
 
     def _message(self, t: float, values: Sequence[float]) -> MagSample:
-        return mag_sample(t, np.asarray(values, dtype=np.float64))
+        return MagSample(t, np.asarray(values, dtype=np.float64))
 
 
 class _Baro(_Sensor):
@@ -559,7 +483,7 @@ class _Baro(_Sensor):
         t = k * self._dt
         h = self._height(self._plant.pos_w.item(2), self._white.next()[0] * self._sigma, t)
         self._held = [h]
-        return baro_sample(t, h)
+        return BaroSample(t, h)
 
     def _measure(self, t: float, fx: Effects) -> list[float]:
         z = self._plant.pos_w.item(2) + fx.offset[0]
@@ -567,7 +491,7 @@ class _Baro(_Sensor):
         return [self._height(z, w, t)]
 
     def _message(self, t: float, values: list[float]) -> BaroSample:
-        return baro_sample(t, values[0])
+        return BaroSample(t, values[0])
 
 
 class _Rtk(_Sensor):
@@ -599,7 +523,7 @@ class _Rtk(_Sensor):
         sx, sy, sz = self._sig_rtk
         values = self._held = [x + sx * wx, y + sy * wy, z + sz * wz]
         sigma_h, sigma_v = self._stated["rtk_fixed"]
-        return gnss_sample(k * self._dt, np.array(values), "rtk_fixed", sigma_h, sigma_v)
+        return GnssSample(k * self._dt, np.array(values), "rtk_fixed", sigma_h, sigma_v)
 
     def _measure(self, t: float, fx: Effects) -> list[float] | None:
         pos = self._plant.pos_w.tolist()
@@ -617,7 +541,7 @@ class _Rtk(_Sensor):
 
     def _message(self, t: float, values: list[float]) -> GnssSample:
         sigma_h, sigma_v = self._stated[self._fix]
-        return gnss_sample(t, np.array(values), self._fix, sigma_h, sigma_v)
+        return GnssSample(t, np.array(values), self._fix, sigma_h, sigma_v)
 
 
 class _Ultrasonic(_Sensor):
@@ -650,7 +574,7 @@ class _Ultrasonic(_Sensor):
         r = values[0]
         if not self._min <= r <= self._max:
             return None
-        return range_sample(t, r)
+        return RangeSample(t, r)
 
 
 _EMPTY = Measurements()
@@ -708,7 +632,7 @@ class SensorSuite:
         s_imu, s_mag, s_baro, s_rtk, s_range = self._sensors
         imu = s_imu.poll(k) if k >= s_imu.next_k else None
         if k < self._slow_next_k:  # the common tick: none of the slower sensors has anything to do
-            return _EMPTY if imu is None else measurements(imu)
+            return _EMPTY if imu is None else Measurements(imu)
         mag = s_mag.poll(k) if k >= s_mag.next_k else None
         baro = s_baro.poll(k) if k >= s_baro.next_k else None
         gnss = s_rtk.poll(k) if k >= s_rtk.next_k else None
@@ -716,7 +640,7 @@ class SensorSuite:
         self._slow_next_k = min(s_mag.next_k, s_baro.next_k, s_rtk.next_k, s_range.next_k)
         if imu is None and mag is None and baro is None and gnss is None and rng is None:
             return _EMPTY
-        return measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
+        return Measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
 
     def windows(self) -> list[tuple[str, str, float, float]]:
         """(kind, target, start_s, end_s) of every interference event, for the flight log."""

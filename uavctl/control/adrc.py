@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from uavctl.control.gains import AdrcAxisGains, AdrcGains, LinearAdrcAxisGains, LinearAdrcGains
-from uavctl.jit import kernel
+from uavctl.jit import kernel, wrap_pi
 from uavctl.messages import AttitudeEstimate
 
 
@@ -205,17 +205,6 @@ N_STATE = 9
 
 
 @kernel
-def _wrap_pi(angle: float) -> float:
-    """uavctl.rotations.wrap_pi, the same expressions (np.fmod: numba has no math.fmod; both are C's exact
-    fmod). A copy because kernels call only kernels of their own file: numba's on-disk cache does not
-    notice when another file changes."""
-    a = np.fmod(angle + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
-
-
-@kernel
 def _eso_input(p: np.ndarray, s: np.ndarray, y: float) -> tuple[float, float]:
     """Start on the first call, unwrap y on a wrapped axis and step the actuator lag; returns the
     measurement and the input for this step's ESO update (see _AxisBase)."""
@@ -226,9 +215,9 @@ def _eso_input(p: np.ndarray, s: np.ndarray, y: float) -> tuple[float, float]:
         s[V1], s[V2] = y, 0.0
     if p[WRAP] != 0.0:
         z1 = s[Z1]
-        y = z1 + _wrap_pi(y - z1)
+        y = z1 + wrap_pi(y - z1)
         if z1 > math.pi or z1 <= -math.pi:
-            shift = z1 - _wrap_pi(z1)
+            shift = z1 - wrap_pi(z1)
             s[Z1] = z1 - shift
             s[SP] -= shift
             y -= shift
@@ -243,7 +232,7 @@ def _limit_setpoint(p: np.ndarray, s: np.ndarray, sp: float) -> float:
     """Move the internal setpoint towards sp by at most rate_limit·h (the short way on a wrapped axis)."""
     d = sp - s[SP]
     if p[WRAP] != 0.0:
-        d = _wrap_pi(d)
+        d = wrap_pi(d)
     m = p[STEP_MAX]
     s[SP] += m if d > m else (-m if d < -m else d)
     return s[SP]

@@ -15,7 +15,7 @@ import numpy as np
 from uavctl.control.adrc import AdrcAttitude, LinearAdrcAttitude
 from uavctl.control.gains import AdrcGains, LinearAdrcGains, PidAttitudeGains
 from uavctl.control.pid import Pid
-from uavctl.jit import kernel
+from uavctl.jit import kernel, wrap_pi
 from uavctl.messages import AttitudeEstimate
 
 AttitudeKind = Literal["adrc", "ladrc", "pid"]
@@ -39,17 +39,6 @@ class AttitudeController(Protocol):
 ANGLE_P, RATE_MAX, INERTIA, KP, KI, KD, DT, OUT_MIN, OUT_MAX, D_ALPHA, I_LIMIT = range(11)
 # Columns of its state rows: the rate PID's integral, derivative state, last measurement and whether it has one.
 INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
-
-
-@kernel
-def _wrap_pi(angle: float) -> float:
-    """uavctl.rotations.wrap_pi, the same expressions (np.fmod: numba has no math.fmod; both are C's exact
-    fmod). A copy because kernels call only kernels of their own file: numba's on-disk cache does not
-    notice when another file changes."""
-    a = np.fmod(angle + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 @kernel
@@ -86,7 +75,7 @@ def _cascade(
     roll, pitch, yaw = euler[0], euler[1], euler[2]
     droll = params[0, ANGLE_P] * (setpoint[0] - roll)
     dpitch = params[1, ANGLE_P] * (setpoint[1] - pitch)
-    dyaw = params[2, ANGLE_P] * _wrap_pi(setpoint[2] - yaw)
+    dyaw = params[2, ANGLE_P] * wrap_pi(setpoint[2] - yaw)
     sr, cr = math.sin(roll), math.cos(roll)
     sp, cp = math.sin(pitch), math.cos(pitch)
     # Euler-angle rates -> body rates: p = φ̇ − sinθ·ψ̇, q = cosφ·θ̇ + sinφ·cosθ·ψ̇, r = −sinφ·θ̇ + cosφ·cosθ·ψ̇.

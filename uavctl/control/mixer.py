@@ -8,14 +8,9 @@ typed in by hand, so a "+" and an "X" airframe mix alike.
 
 from __future__ import annotations
 
-from fractions import Fraction
-
 import numpy as np
-from llvmlite import ir
-from numba.core import types
-from numba.extending import intrinsic, overload
 
-from uavctl.jit import kernel
+from uavctl.jit import fma, kernel
 
 
 def allocation_matrix(rotor_pos_b: np.ndarray, rotor_gear: np.ndarray) -> np.ndarray:
@@ -26,31 +21,6 @@ def allocation_matrix(rotor_pos_b: np.ndarray, rotor_gear: np.ndarray) -> np.nda
         torque = np.cross(p, force) + g[3:]
         cols.append([force[2], *torque])
     return np.array(cols).T
-
-
-def _fma(a: float, b: float, c: float) -> float:
-    """a·b + c rounded once (the exact value, via Fraction, rounded to nearest): the interpreted fused
-    multiply-add, for NUMBA_DISABLE_JIT=1. Python 3.11 has no math.fma."""
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-@intrinsic
-def _llvm_fma(typingctx, a, b, c):
-    """The llvm.fma.f64 intrinsic: a·b + c with a single rounding."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-
-    def codegen(context, builder, signature, args):
-        f64 = ir.DoubleType()
-        fn = builder.module.declare_intrinsic("llvm.fma", [f64], ir.FunctionType(f64, [f64, f64, f64]))
-        return builder.call(fn, args)
-
-    return sig, codegen
-
-
-@overload(_fma)
-def _fma_compiled(a, b, c):
-    """_fma inside kernels: the hardware's fused multiply-add."""
-    return lambda a, b, c: _llvm_fma(a, b, c)
 
 
 # Rows of the mixer's constant (7, 4) array for the kernels: B, then the roll, pitch and yaw columns of B^-1
@@ -66,7 +36,7 @@ def _unmix(k: np.ndarray, thrusts: np.ndarray, out: np.ndarray) -> None:
     flights were run with; written out, the result no longer depends on which BLAS kernel loads.
     """
     for i in range(4):
-        out[i] = _fma(k[i, 3], thrusts[3], _fma(k[i, 2], thrusts[2], _fma(k[i, 0], thrusts[0], k[i, 1] * thrusts[1])))
+        out[i] = fma(k[i, 3], thrusts[3], fma(k[i, 2], thrusts[2], fma(k[i, 0], thrusts[0], k[i, 1] * thrusts[1])))
 
 
 @kernel
@@ -145,7 +115,7 @@ def _mix_with_applied(
     """_mix into out, then the torque those thrusts produce (rows 1-3 of _unmix) into applied."""
     _mix(k, t_max, collective, torque, out)
     for i in range(1, 4):
-        applied[i - 1] = _fma(k[i, 3], out[3], _fma(k[i, 2], out[2], _fma(k[i, 0], out[0], k[i, 1] * out[1])))
+        applied[i - 1] = fma(k[i, 3], out[3], fma(k[i, 2], out[2], fma(k[i, 0], out[0], k[i, 1] * out[1])))
 
 
 class Mixer:

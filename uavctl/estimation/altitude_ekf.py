@@ -45,13 +45,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from fractions import Fraction
 from typing import Annotated
 
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
-from numba import types
-from numba.extending import intrinsic, overload
 from pydantic import Field
 
 from uavctl.config import Strict
@@ -60,9 +57,8 @@ from uavctl.estimation.heights import (
     UNBIASED_SOURCES,
     ReferenceConfig,
     ReferenceSelector,
-    altitude_estimate,
 )
-from uavctl.jit import kernel
+from uavctl.jit import fma, kernel
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 
 Z, VZ, AZ, B1, B2, B3 = range(6)
@@ -137,27 +133,6 @@ class EkfConfig(Strict):
     """Which sources count as available for the height reference."""
 
 
-def fma(a: float, b: float, c: float) -> float:
-    """a·b + c rounded once (IEEE fused multiply-add), the operation OpenBLAS's kernels accumulate with.
-
-    Interpreted (NUMBA_DISABLE_JIT=1) it is computed exactly in rationals and rounded; compiled
-    kernels use the hardware instruction (`_fma_jit`).
-    """
-    if a == 0.0 or b == 0.0 or not (math.isfinite(a) and math.isfinite(b) and math.isfinite(c)):
-        return a * b + c  # a zero product is exact, so is this sum (and its sign of zero)
-    return float(Fraction(a) * Fraction(b) + Fraction(c))
-
-
-@intrinsic
-def _llvm_fma(typingctx, a, b, c):
-    """llvm.fma.f64: one correctly rounded a·b + c."""
-    sig = types.float64(types.float64, types.float64, types.float64)
-    return sig, lambda context, builder, signature, args: builder.fma(*args)
-
-
-@overload(fma)
-def _fma_jit(a, b, c):
-    return lambda a, b, c: _llvm_fma(a, b, c)
 
 
 # The covariance maths below reproduces numpy's products bit for bit. numpy hands a 6x6 matrix product to
@@ -727,7 +702,7 @@ class AltitudeEkf:
             self._check.reanchored(dz, dv, t_s)
         health = self._health_now or self._healthy()
         if not heights:
-            self._est = altitude_estimate(t_s, z, vz, az, z_std, vz_std, self._ref.active(t_s, health), health)
+            self._est = AltitudeEstimate(t_s, z, vz, az, z_std, vz_std, self._ref.active(t_s, health), health)
             return self._est
         for sample in heights:
             latest = self._fuse(sample, t_s)
@@ -735,7 +710,7 @@ class AltitudeEkf:
             x, p = kf.x, kf.P
             latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
         health = self._health_now or self._healthy()
-        self._est = altitude_estimate(t_s, *latest, self._ref.active(t_s, health), health)
+        self._est = AltitudeEstimate(t_s, *latest, self._ref.active(t_s, health), health)
         return self._est
 
     def _healthy(self) -> dict[str, bool]:
@@ -781,7 +756,7 @@ class AltitudeEkf:
 
     def _report(self, t_s: float, source: HeightSource, health: dict[str, bool]) -> AltitudeEstimate:
         x, p = self._kf.x, self._kf.P
-        return altitude_estimate(
+        return AltitudeEstimate(
             t_s, x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ)), source, health
         )
 

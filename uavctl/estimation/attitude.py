@@ -23,6 +23,7 @@ from pydantic import Field
 
 from uavctl.config import Strict
 from uavctl.jit import kernel
+from uavctl.jit import wrap_pi as _wrap_pi
 from uavctl.messages import AttitudeEstimate, ImuSample, MagSample, TrueState
 from uavctl.rotations import euler_to_quat, quat_to_euler, rotate, rotate_inv, wrap_pi
 
@@ -89,15 +90,6 @@ _N_O = 13
 # The rotation helpers compiled for the kernels (the same source, so the same operations).
 _rotate = kernel(rotate)
 _quat_to_euler = kernel(quat_to_euler)
-
-
-@kernel
-def _wrap_pi(angle: float) -> float:
-    """rotations.wrap_pi for the kernels: numba has no math.fmod; np.fmod is the same (exact) C fmod."""
-    a = np.fmod(angle + math.pi, 2.0 * math.pi)
-    if a <= 0.0:
-        a += 2.0 * math.pi
-    return a - math.pi
 
 
 @kernel
@@ -246,25 +238,12 @@ def _mahony_step(s: np.ndarray, o: np.ndarray, t_s: float, accel_b: np.ndarray, 
 # AttitudeEstimate's slot setters. The frozen dataclass's __init__ sets each field through
 # object.__setattr__ (~0.65 us for six); setting the slots directly makes the same object in ~0.35 us
 # (tests/test_ahrs.py checks the fields and the result against the constructor).
-_new = object.__new__
-_set_t = AttitudeEstimate.t_s.__set__  # type: ignore[attr-defined]
-_set_quat = AttitudeEstimate.quat_wb.__set__  # type: ignore[attr-defined]
-_set_euler = AttitudeEstimate.euler_rad.__set__  # type: ignore[attr-defined]
-_set_omega = AttitudeEstimate.omega_b.__set__  # type: ignore[attr-defined]
-_set_up = AttitudeEstimate.accel_up_mps2.__set__  # type: ignore[attr-defined]
-_set_source = AttitudeEstimate.source.__set__  # type: ignore[attr-defined]
 
 
 def _message(t_s: float, o: np.ndarray, accel_up: float, source: str) -> AttitudeEstimate:
     """The estimate in the output array `o`: its arrays are slices of `o`, which nothing writes again."""
-    m = _new(AttitudeEstimate)
-    _set_t(m, t_s)
-    _set_quat(m, o[_O_Q : _O_Q + 4])
-    _set_euler(m, o[_O_EULER : _O_EULER + 3])
-    _set_omega(m, o[_O_OMEGA : _O_OMEGA + 3])
-    _set_up(m, accel_up)
-    _set_source(m, source)
-    return m
+    quat, euler, omega = o[_O_Q : _O_Q + 4], o[_O_EULER : _O_EULER + 3], o[_O_OMEGA : _O_OMEGA + 3]
+    return AttitudeEstimate(t_s, quat, euler, omega, accel_up, source)
 
 
 _empty = np.empty

@@ -15,7 +15,7 @@ from typing import Annotated
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector, altitude_estimate
+from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 
 _ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
@@ -102,7 +102,7 @@ class ComplementaryFilter:
         vel += e * self._k2 * dt
         pos_corr += e * self._k1 * dt
         self._acc_corr, self._vel, self._pos_corr, self._pos_base = acc_corr, vel, pos_corr, pos_base
-        self._est = altitude_estimate(
+        self._est = AltitudeEstimate(
             t_s, pos_base + pos_corr, vel, acc + acc_corr, math.nan, math.nan, source, dict(_ALL_HEALTHY)
         )
         return self._est
@@ -119,7 +119,7 @@ class ComplementaryFilter:
             self._align_z[0] += new_ref.z_m
             self._align_z[1] += 1
         z = self._align_z[0] / self._align_z[1] if self._align_z[1] else self._pos_base
-        return altitude_estimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
+        return AltitudeEstimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
 
     def _end_alignment(self) -> None:
         """Start the filter from the alignment averages: bias-corrected accelerometer, mean height."""

@@ -16,65 +16,13 @@ import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.messages import AltitudeEstimate, BaroSample, GnssSample, HeightSample, HeightSource, RangeSample
+from uavctl.messages import BaroSample, GnssSample, HeightSample, HeightSource, RangeSample
 
 SOURCE_PRIORITY: tuple[HeightSource, ...] = ("ultrasonic", "rtk", "baro", "gnss")
 """Height reference priority, first wins."""
 
 UNBIASED_SOURCES: frozenset[str] = frozenset({"ultrasonic", "rtk", "gnss"})
 """Sources that measure z itself; the barometer measures z plus a bias."""
-
-_new = object.__new__
-_set_t = AltitudeEstimate.t_s.__set__
-_set_z = AltitudeEstimate.z_m.__set__
-_set_vz = AltitudeEstimate.vz_mps.__set__
-_set_az = AltitudeEstimate.az_mps2.__set__
-_set_z_std = AltitudeEstimate.z_std_m.__set__
-_set_vz_std = AltitudeEstimate.vz_std_mps.__set__
-_set_source = AltitudeEstimate.source.__set__
-_set_health = AltitudeEstimate.health.__set__
-_set_h_t = HeightSample.t_s.__set__
-_set_h_source = HeightSample.source.__set__
-_set_h_z = HeightSample.z_m.__set__
-_set_h_sigma = HeightSample.sigma_m.__set__
-
-
-def altitude_estimate(
-    t_s: float,
-    z_m: float,
-    vz_mps: float,
-    az_mps2: float,
-    z_std_m: float,
-    vz_std_mps: float,
-    source: HeightSource,
-    health: dict[str, bool],
-) -> AltitudeEstimate:
-    """`AltitudeEstimate(...)` in half the time, for the three estimators that build one per step.
-
-    A frozen dataclass's `__init__` assigns every field through `object.__setattr__` (0.9 us for
-    these eight); setting the slots through their descriptors makes the same object in 0.45 us.
-    """
-    est = _new(AltitudeEstimate)
-    _set_t(est, t_s)
-    _set_z(est, z_m)
-    _set_vz(est, vz_mps)
-    _set_az(est, az_mps2)
-    _set_z_std(est, z_std_m)
-    _set_vz_std(est, vz_std_mps)
-    _set_source(est, source)
-    _set_health(est, health)
-    return est
-
-
-def height_sample(t_s: float, source: HeightSource, z_m: float, sigma_m: float) -> HeightSample:
-    """`HeightSample(...)` through its slots, as `altitude_estimate` (the barometer's comes at 50 Hz)."""
-    sample = _new(HeightSample)
-    _set_h_t(sample, t_s)
-    _set_h_source(sample, source)
-    _set_h_z(sample, z_m)
-    _set_h_sigma(sample, sigma_m)
-    return sample
-
 
 BARO_SIGMA_M = 0.3  # m, MS5611 1-sigma (DESIGN section 5; the real log shows 0.27-0.33 m)
 RANGE_NOISE_FLOOR_M = 0.01  # m, HC-SR04 1-sigma at zero range (DESIGN section 5)
@@ -92,7 +40,7 @@ class ReferenceConfig(Strict):
 
 def from_baro(sample: BaroSample, sigma_m: float = BARO_SIGMA_M) -> HeightSample:
     """The barometric height as a "baro" observation (z + baro bias) with the assumed 1-sigma."""
-    return height_sample(sample.t_s, "baro", sample.height_m, sigma_m)
+    return HeightSample(sample.t_s, "baro", sample.height_m, sigma_m)
 
 
 def from_gnss(sample: GnssSample) -> HeightSample | None:
@@ -103,7 +51,7 @@ def from_gnss(sample: GnssSample) -> HeightSample | None:
         source = "gnss"
     else:
         return None
-    return height_sample(sample.t_s, source, float(sample.pos_w[2]), sample.sigma_v_m)
+    return HeightSample(sample.t_s, source, float(sample.pos_w[2]), sample.sigma_v_m)
 
 
 def from_range(
@@ -124,7 +72,7 @@ def from_range(
     cc = math.cos(roll_rad) * math.cos(pitch_rad)
     z = (sample.range_m - site_z_b_m) * cc
     sigma = (noise_floor_m + noise_frac * sample.range_m) * cc
-    return height_sample(sample.t_s, "ultrasonic", z, sigma)
+    return HeightSample(sample.t_s, "ultrasonic", z, sigma)
 
 
 class RangeToHeight:

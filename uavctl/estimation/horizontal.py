@@ -20,12 +20,7 @@ from uavctl.config import Strict
 from uavctl.jit import kernel
 from uavctl.messages import GnssSample, HorizontalEstimate
 
-_new = object.__new__
 _empty = np.empty
-_set_t = HorizontalEstimate.t_s.__set__
-_set_pos = HorizontalEstimate.pos_xy_m.__set__
-_set_vel = HorizontalEstimate.vel_xy_mps.__set__
-_set_std = HorizontalEstimate.pos_std_m.__set__
 
 
 class HorizontalConfig(Strict):
@@ -70,7 +65,7 @@ class HorizontalEstimator:
         self._t: float | None = None
         self._fail_since: float | None = None
         s = self._s
-        self._est = _estimate(0.0, s[:, 0].copy(), s[:, 1].copy(), math.sqrt(max(s[0, 2], s[1, 2])))
+        self._est = HorizontalEstimate(0.0, s[:, 0].copy(), s[:, 1].copy(), math.sqrt(max(s[0, 2], s[1, 2])))
 
     def estimate(self) -> HorizontalEstimate:
         """The latest estimate (at the reset position before the first step)."""
@@ -88,7 +83,7 @@ class HorizontalEstimator:
         pos, vel = _empty(2), _empty(2)
         if gnss is None or gnss.fix == "none":
             std = _advance(self._s, pos, vel, predict, dt, ax, ay, q_pp, q_pv, q_vv)
-            self._est = _estimate(t_s, pos, vel, std)
+            self._est = HorizontalEstimate(t_s, pos, vel, std)
             return self._est
         r = gnss.sigma_h_m**2
         d = max(t_s - gnss.t_s, 0.0)  # the fix's age (the receiver's latency)
@@ -102,18 +97,8 @@ class HorizontalEstimator:
             self._fail_since = None
         elif self._fail_since is None:
             self._fail_since = t_s
-        self._est = _estimate(t_s, pos, vel, std)
+        self._est = HorizontalEstimate(t_s, pos, vel, std)
         return self._est
-
-
-def _estimate(t_s: float, pos: np.ndarray, vel: np.ndarray, std: float) -> HorizontalEstimate:
-    """The estimate, built through the slots (a frozen dataclass's `__init__` costs twice as much)."""
-    est = _new(HorizontalEstimate)
-    _set_t(est, t_s)
-    _set_pos(est, pos)
-    _set_vel(est, vel)
-    _set_std(est, std)
-    return est
 
 
 @kernel

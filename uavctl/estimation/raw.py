@@ -11,7 +11,7 @@ import math
 from collections.abc import Sequence
 
 from uavctl.config import Strict
-from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector, altitude_estimate
+from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, ReferenceSelector
 from uavctl.messages import AltitudeEstimate, HeightSample
 
 _ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
@@ -62,7 +62,7 @@ class RawHeight:
             self._z, self._z_std, self._last = new.z_m, new.sigma_m, new
         if accel_up_mps2 is not None:
             self._az = accel_up_mps2
-        self._est = altitude_estimate(
+        self._est = AltitudeEstimate(
             t_s, self._z, self._vz, self._az, self._z_std, self._vz_std, source, dict(_ALL_HEALTHY)
         )
         return self._est
