@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from kernel_check import compiled_and_interpreted
 from pydantic import ValidationError
 
 from uavctl.estimation import Ahrs, AhrsConfig, TruthAttitude, make_ahrs
@@ -248,16 +249,5 @@ print(np.array(out).tobytes().hex())
 
 def test_kernels_compiled_and_interpreted_agree() -> None:
     # The kernels' Python source is the reference: compiled (no fastmath) it gives the same bits.
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    root = Path(__file__).resolve().parent.parent  # this checkout's uavctl
-
-    def run(disable_jit: str) -> str:
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable_jit}
-        cmd = [sys.executable, "-c", _KERNEL_RUN]
-        return subprocess.run(cmd, env=env, cwd=root, capture_output=True, text=True, check=True).stdout
-
-    assert run("0") == run("1")
+    compiled, interpreted = compiled_and_interpreted(_KERNEL_RUN)
+    assert compiled == interpreted

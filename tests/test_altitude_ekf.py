@@ -4,21 +4,17 @@ dead reckoning, gating, fault handling, reference switching, lag against the com
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from filterpy.kalman import ExtendedKalmanFilter
+from kernel_check import compiled_and_interpreted
 from pydantic import ValidationError
 from scipy.stats import chi2
 
-import uavctl
 from uavctl.estimation import (
     AltitudeEkf,
     ComplementaryConfig,
@@ -420,12 +416,8 @@ print(ekf.state.tobytes().hex(), ekf.covariance.tobytes().hex())
 
 def test_compiled_kernels_equal_interpreted() -> None:
     # GIVEN alignment, baro and delayed RTK updates: numba's kernels and NUMBA_DISABLE_JIT=1 agree exactly
-    runs = []
-    for disable in ("0", "1"):
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONPATH": str(Path(uavctl.__file__).parents[1])}
-        done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
-        runs.append(done.stdout)
-    assert runs[0] == runs[1]
+    compiled, interpreted = compiled_and_interpreted(_JIT_SCRIPT)
+    assert compiled == interpreted
 
 
 def test_prediction_is_constant_acceleration_kinematics() -> None:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from kernel_check import compiled_and_interpreted
 from pydantic import ValidationError
 
 from uavctl.control.attitude import PidAttitude, make_attitude_controller
@@ -221,14 +222,5 @@ print(hash(tuple(out)), len(out))
 
 def test_kernels_compiled_and_interpreted_agree():
     """The attitude controllers and the mixer give the same bits with NUMBA_DISABLE_JIT=1."""
-    import os
-    import subprocess
-    import sys
-
-    def run(disable: str) -> str:
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONHASHSEED": "0"}
-        return subprocess.run(
-            [sys.executable, "-c", _KERNEL_RUN], env=env, capture_output=True, text=True, check=True
-        ).stdout
-
-    assert run("0") == run("1")
+    compiled, interpreted = compiled_and_interpreted(_KERNEL_RUN)
+    assert compiled == interpreted

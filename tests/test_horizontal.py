@@ -3,16 +3,12 @@
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from kernel_check import compiled_and_interpreted
 from pydantic import ValidationError
 
-import uavctl
 from uavctl.estimation import HorizontalConfig, HorizontalEstimator
 from uavctl.messages import GnssSample
 
@@ -127,9 +123,5 @@ print(np.array(out).tobytes().hex())
 
 def test_compiled_kernels_equal_interpreted() -> None:
     # GIVEN predictions, late fixes, rejections and a reset: numba's kernels and NUMBA_DISABLE_JIT=1 agree
-    runs = []
-    for disable in ("0", "1"):
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable, "PYTHONPATH": str(Path(uavctl.__file__).parents[1])}
-        done = subprocess.run([sys.executable, "-c", _JIT_SCRIPT], env=env, capture_output=True, text=True, check=True)
-        runs.append(done.stdout)
-    assert runs[0] == runs[1]
+    compiled, interpreted = compiled_and_interpreted(_JIT_SCRIPT)
+    assert compiled == interpreted

@@ -3,14 +3,11 @@
 from __future__ import annotations
 
 import math
-import os
-import subprocess
-import sys
 from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 import pytest
+from kernel_check import compiled_and_interpreted
 from pydantic import ValidationError
 
 from uavctl.config import RatesConfig
@@ -429,8 +426,7 @@ def test_delivered_imu_samples_never_change_over_several_output_blocks():
 
 
 _JIT_CHECK = """
-import hashlib, sys
-sys.path.insert(0, sys.argv[1])
+import hashlib
 from pydantic import TypeAdapter
 from test_sensors import FakePlant, collect, _fingerprint
 from uavctl.config import RatesConfig
@@ -451,11 +447,5 @@ print(hashlib.sha256(repr(_fingerprint(collect(suite, 1.5))).encode()).hexdigest
 
 def test_compiled_and_interpreted_kernels_give_the_same_samples():
     """The IMU and baro kernels (clean and under interference, across output blocks) match NUMBA_DISABLE_JIT=1."""
-    tests = str(Path(__file__).resolve().parent)
-
-    def run(disable: str) -> str:
-        env = {**os.environ, "NUMBA_DISABLE_JIT": disable}
-        cmd = [sys.executable, "-c", _JIT_CHECK, tests]
-        return subprocess.run(cmd, env=env, capture_output=True, text=True, check=True).stdout.strip()
-
-    assert run("1") == run("0")
+    compiled, interpreted = compiled_and_interpreted(_JIT_CHECK)
+    assert compiled == interpreted
