@@ -9,8 +9,7 @@ tick k. Only this module and the plant read the true state.
 Hot path: `poll` runs at up to 500 Hz, so every noise process is pre-drawn in blocks
 (uavctl/noise.py), the IMU reading is one compiled kernel writing into a preallocated block (the
 slower sensors do their math on Python floats, the barometer's pressure math in one kernel), a sensor
-without latency or delay events skips the delay line, messages are built by setting their slots, and
-no pydantic object is touched.
+without latency or delay events skips the delay line, and no pydantic object is touched.
 """
 
 from __future__ import annotations

@@ -235,11 +235,6 @@ def _mahony_step(s: np.ndarray, o: np.ndarray, t_s: float, accel_b: np.ndarray, 
     return up
 
 
-# AttitudeEstimate's slot setters. The frozen dataclass's __init__ sets each field through
-# object.__setattr__ (~0.65 us for six); setting the slots directly makes the same object in ~0.35 us
-# (tests/test_ahrs.py checks the fields and the result against the constructor).
-
-
 def _message(t_s: float, o: np.ndarray, accel_up: float, source: str) -> AttitudeEstimate:
     """The estimate in the output array `o`: its arrays are slices of `o`, which nothing writes again."""
     quat, euler, omega = o[_O_Q : _O_Q + 4], o[_O_EULER : _O_EULER + 3], o[_O_OMEGA : _O_OMEGA + 3]
