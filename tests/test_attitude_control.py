@@ -173,7 +173,7 @@ def test_attitude_controllers_never_return_nan_and_respect_the_torque_limits(kin
 
 
 def test_pid_attitude_kernel_is_bit_identical_to_three_pids():
-    """The cascade kernel writes Pid.update out; compared with Pid objects fed the same rate setpoints."""
+    """The cascade kernel runs its rate loops as Pid objects fed the same rate setpoints would."""
     gains, dt = PidAttitudeGains(), DT_CTRL
     ctrl = PidAttitude(gains, dt, INERTIA)
     limits = (gains.torque_max_rp_nm, gains.torque_max_rp_nm, gains.torque_max_yaw_nm)

@@ -14,7 +14,7 @@ import numpy as np
 
 from uavctl.control.adrc import AdrcAttitude, LinearAdrcAttitude
 from uavctl.control.gains import AdrcGains, LinearAdrcGains, PidAttitudeGains
-from uavctl.control.pid import Pid
+from uavctl.control.pid import Pid, pid_step
 from uavctl.jit import kernel, wrap_pi
 from uavctl.messages import AttitudeEstimate
 
@@ -33,12 +33,8 @@ class AttitudeController(Protocol):
         ...
 
 
-# Columns of PidAttitude's (3, n) parameter rows, one per axis: its angle gain and body-rate limit, its
-# inertia, and the rate PID's gains, period, output limits (angular acceleration), derivative low-pass
-# coefficient and integral bound (those of a `Pid`).
-ANGLE_P, RATE_MAX, INERTIA, KP, KI, KD, DT, OUT_MIN, OUT_MAX, D_ALPHA, I_LIMIT = range(11)
-# Columns of its state rows: the rate PID's integral, derivative state, last measurement and whether it has one.
-INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
+# Columns of PidAttitude's (3, 3) axis rows: the angle gain, the body-rate limit and the inertia.
+ANGLE_P, RATE_MAX, INERTIA = range(3)
 
 
 @kernel
@@ -49,44 +45,31 @@ def _clamp(x: float, lo: float, hi: float) -> float:
 
 
 @kernel
-def _rate_pid(p: np.ndarray, s: np.ndarray, setpoint: float, measurement: float) -> float:
-    """Pid.update (saturated = 0) on a parameter and a state row, its expressions in the same order."""
-    e = setpoint - measurement
-    if s[HAS_LAST] != 0.0:
-        raw = -(measurement - s[LAST_MEAS]) / p[DT]
-        s[D_STATE] += p[D_ALPHA] * (raw - s[D_STATE])
-    s[LAST_MEAS], s[HAS_LAST] = measurement, 1.0
-    pd = p[KP] * e + p[KD] * s[D_STATE]
-    u = pd + s[INTEGRAL]
-    out_min, out_max = p[OUT_MIN], p[OUT_MAX]
-    if not ((e > 0.0 and u >= out_max) or (e < 0.0 and u <= out_min)):
-        lim = p[I_LIMIT]
-        i = s[INTEGRAL] + p[KI] * e * p[DT]
-        s[INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
-        u = pd + s[INTEGRAL]
-    return out_max if u > out_max else (out_min if u < out_min else u)
-
-
-@kernel
 def _cascade(
-    params: np.ndarray, state: np.ndarray, setpoint: np.ndarray, euler: np.ndarray, omega: np.ndarray, out: np.ndarray
+    axes: np.ndarray,
+    rate: np.ndarray,
+    state: np.ndarray,
+    setpoint: np.ndarray,
+    euler: np.ndarray,
+    omega: np.ndarray,
+    out: np.ndarray,
 ) -> None:
-    """PidAttitude.update: out = body torques (N·m)."""
+    """PidAttitude.update: out = body torques (N·m); rate and state are the rate PIDs' rows (pid.py)."""
     roll, pitch, yaw = euler[0], euler[1], euler[2]
-    droll = params[0, ANGLE_P] * (setpoint[0] - roll)
-    dpitch = params[1, ANGLE_P] * (setpoint[1] - pitch)
-    dyaw = params[2, ANGLE_P] * wrap_pi(setpoint[2] - yaw)
+    droll = axes[0, ANGLE_P] * (setpoint[0] - roll)
+    dpitch = axes[1, ANGLE_P] * (setpoint[1] - pitch)
+    dyaw = axes[2, ANGLE_P] * wrap_pi(setpoint[2] - yaw)
     sr, cr = math.sin(roll), math.cos(roll)
     sp, cp = math.sin(pitch), math.cos(pitch)
     # Euler-angle rates -> body rates: p = φ̇ − sinθ·ψ̇, q = cosφ·θ̇ + sinφ·cosθ·ψ̇, r = −sinφ·θ̇ + cosφ·cosθ·ψ̇.
-    m, my = params[0, RATE_MAX], params[2, RATE_MAX]
+    m, my = axes[0, RATE_MAX], axes[2, RATE_MAX]
     rate_sp = (
         _clamp(droll - sp * dyaw, -m, m),
         _clamp(cr * dpitch + sr * cp * dyaw, -m, m),
         _clamp(-sr * dpitch + cr * cp * dyaw, -my, my),
     )
     for i in range(3):
-        out[i] = params[i, INERTIA] * _rate_pid(params[i], state[i], rate_sp[i], omega[i])
+        out[i] = axes[i, INERTIA] * pid_step(rate[i], state[i], rate_sp[i], omega[i], 0)
 
 
 class PidAttitude:
@@ -97,7 +80,7 @@ class PidAttitude:
     r = −sinφ·θ̇ + cosφ·cosθ·ψ̇, then limited. The rate PIDs work in angular acceleration (derivative
     on the measured rate, clamping anti-windup at the torque limit / I) and are scaled by I.
 
-    One kernel call per update; the rate PIDs are `Pid`s written out on float64 rows (`params`, `state`).
+    One kernel call per update; the rate PIDs are `Pid`s, run on their rows (`rate`, `state`).
     """
 
     def __init__(self, gains: PidAttitudeGains, dt_s: float, inertia_b: np.ndarray) -> None:
@@ -106,12 +89,13 @@ class PidAttitude:
         rate_gains = (gains.rate_rp, gains.rate_rp, gains.rate_yaw)
         angle_p = (gains.angle_p_rp, gains.angle_p_rp, gains.angle_p_yaw)
         rate_max = (gains.rate_limit_rp_rps, gains.rate_limit_rp_rps, gains.rate_limit_yaw_rps)
-        self.params = np.empty((3, I_LIMIT + 1))
-        for i, (g, t, inertia) in enumerate(zip(rate_gains, torque_max, self.inertia, strict=True)):
-            pid = Pid.from_gains(g, dt_s, -t / inertia, t / inertia)  # validates and derives the PID constants
-            self.params[i] = (angle_p[i], rate_max[i], inertia, pid.kp, pid.ki, pid.kd, pid.dt, pid.out_min,
-                              pid.out_max, pid.d_alpha, pid.i_limit)  # fmt: skip
-        self.state = np.zeros((3, HAS_LAST + 1))
+        pids = [
+            Pid.from_gains(g, dt_s, -t / inertia, t / inertia)  # angular acceleration, limited at torque_max / I
+            for g, t, inertia in zip(rate_gains, torque_max, self.inertia, strict=True)
+        ]
+        self.axes = np.array(list(zip(angle_p, rate_max, self.inertia, strict=True)), dtype=float)
+        self.rate = np.array([pid.params for pid in pids])
+        self.state = np.array([pid.state for pid in pids])
 
     def reset(self) -> None:
         """Clear the rate loops' integrals and derivative memories."""
@@ -120,7 +104,7 @@ class PidAttitude:
     def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
         """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
         out = np.empty(3)
-        _cascade(self.params, self.state, setpoint_rad, att.euler_rad, att.omega_b, out)
+        _cascade(self.axes, self.rate, self.state, setpoint_rad, att.euler_rad, att.omega_b, out)
         return out
 
 

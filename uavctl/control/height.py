@@ -8,8 +8,8 @@ outer P loops only give at zero speed and height error, so it alone removes the 
 Thrust = m·(g + a_cmd)/(cosφ·cosθ) (eq. 9, z row, solved for the thrust), with the tilt
 compensation capped at a maximum tilt, then limited. Runs at the height rate (100 Hz).
 
-The three loops are `Pid`s (uavctl/control/pid.py); the cascade runs them in one kernel, `_pid` being
-`Pid.update` line for line on a row of parameters and a row of state.
+The three loops are `Pid`s (uavctl/control/pid.py); the cascade runs them, their constants and states
+as rows of two arrays, in one kernel call.
 """
 
 from __future__ import annotations
@@ -19,34 +19,9 @@ import math
 import numpy as np
 
 from uavctl.control.gains import HeightGains
-from uavctl.control.pid import Pid
+from uavctl.control.pid import INTEGRAL, Pid, pid_step
 from uavctl.jit import kernel
 from uavctl.messages import AltitudeEstimate
-
-# A loop's parameters, in the order of a row of `HeightController.params`: `Pid`'s attributes.
-PID_PARAMS = ("kp", "ki", "kd", "dt", "out_min", "out_max", "d_alpha", "i_limit")
-# A row of the state: the integral (output units), the low-passed derivative, the last measurement and
-# whether there is one (`Pid.last_meas` is None before the first update).
-INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
-
-
-@kernel
-def _pid(c: np.ndarray, s: np.ndarray, setpoint: float, measurement: float, saturated: int) -> float:
-    """`Pid.update` on parameters c (PID_PARAMS) and state s, in place: the same operations in order."""
-    kp, ki, kd, dt, out_min, out_max, d_alpha, lim = c
-    e = setpoint - measurement
-    if s[HAS_LAST] != 0.0:
-        raw = -(measurement - s[LAST_MEAS]) / dt
-        s[D_STATE] += d_alpha * (raw - s[D_STATE])
-    s[LAST_MEAS], s[HAS_LAST] = measurement, 1.0
-    pd = kp * e + kd * s[D_STATE]
-    u = pd + s[INTEGRAL]
-    blocked = (e > 0.0 and (u >= out_max or saturated > 0)) or (e < 0.0 and (u <= out_min or saturated < 0))
-    if not blocked:
-        i = s[INTEGRAL] + ki * e * dt
-        s[INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
-        u = pd + s[INTEGRAL]
-    return out_max if u > out_max else (out_min if u < out_min else u)
 
 
 @kernel
@@ -68,9 +43,9 @@ def _cascade(
     Python's builtins evaluate them (max(a, b) is b only if b > a).
     """
     mass, g, az_min, az_max, cos_min, thrust_min, thrust_max = limits
-    vz_sp = _pid(params[0], state[0], z_sp, z, 0)
-    az_sp = _pid(params[1], state[1], vz_sp, vz, saturated)
-    a_cmd = az_sp + _pid(params[2], state[2], az_sp, az, saturated)
+    vz_sp = pid_step(params[0], state[0], z_sp, z, 0)
+    az_sp = pid_step(params[1], state[1], vz_sp, vz, saturated)
+    a_cmd = az_sp + pid_step(params[2], state[2], az_sp, az, saturated)
     a_cmd = az_min if az_min > a_cmd else a_cmd
     a_cmd = az_max if az_max < a_cmd else a_cmd
     tilt = math.cos(roll) * math.cos(pitch)
@@ -98,8 +73,8 @@ class HeightController:
             Pid.from_gains(gains.acc, dt_s, -span, span),
         )
         # Rows: the height, vertical-speed and acceleration loops.
-        self.params = np.array([[getattr(pid, name) for name in PID_PARAMS] for pid in loops])
-        self.state = np.zeros((3, 4))
+        self.params = np.array([pid.params for pid in loops])
+        self.state = np.array([pid.state for pid in loops])
         self.az_min = -g  # m/s², never command less than zero thrust
         self.az_max = gains.az_max_mps2
         self.thrust_min = gains.thrust_min_n

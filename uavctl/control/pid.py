@@ -10,7 +10,41 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from uavctl.control.gains import PidGains
+from uavctl.jit import kernel
+
+# A PID as float64 rows, so that kernels (the height cascade, the attitude rate loops) run it in place:
+# its constants, in this order (`Pid.params`) ...
+KP, KI, KD, DT, OUT_MIN, OUT_MAX, D_ALPHA, I_LIMIT = range(8)
+# ... and its state (`Pid.state`): the integral (output units), the low-passed derivative, the last
+# measurement and whether there is one yet.
+INTEGRAL, D_STATE, LAST_MEAS, HAS_LAST = range(4)
+
+
+@kernel
+def pid_step(c: np.ndarray, s: np.ndarray, setpoint: float, measurement: float, saturated: int) -> float:
+    """One period of the PID with constants c and state s (updated in place); returns the limited output.
+
+    saturated: +1 (or −1) if a later stage is at its upper (lower) limit, so a positive (negative)
+    error must not wind the integral up further.
+    """
+    e = setpoint - measurement
+    if s[HAS_LAST] != 0.0:
+        raw = -(measurement - s[LAST_MEAS]) / c[DT]
+        s[D_STATE] += c[D_ALPHA] * (raw - s[D_STATE])
+    s[LAST_MEAS], s[HAS_LAST] = measurement, 1.0
+    pd = c[KP] * e + c[KD] * s[D_STATE]
+    u = pd + s[INTEGRAL]
+    out_min, out_max = c[OUT_MIN], c[OUT_MAX]
+    blocked = (e > 0.0 and (u >= out_max or saturated > 0)) or (e < 0.0 and (u <= out_min or saturated < 0))
+    if not blocked:
+        lim = c[I_LIMIT]
+        i = s[INTEGRAL] + c[KI] * e * c[DT]
+        s[INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
+        u = pd + s[INTEGRAL]
+    return out_max if u > out_max else (out_min if u < out_min else u)
 
 
 class Pid:
@@ -21,19 +55,7 @@ class Pid:
     saturates that way; it is also bounded by i_limit.
     """
 
-    __slots__ = (
-        "d_alpha",
-        "d_state",
-        "dt",
-        "i_limit",
-        "integral",
-        "kd",
-        "ki",
-        "kp",
-        "last_meas",
-        "out_max",
-        "out_min",
-    )
+    __slots__ = ("params", "state")
 
     def __init__(
         self,
@@ -48,45 +70,43 @@ class Pid:
     ) -> None:
         if dt_s <= 0.0 or out_min >= out_max:
             raise ValueError(f"need dt_s > 0 and out_min < out_max, got {dt_s}, {out_min}, {out_max}")
-        self.kp, self.ki, self.kd, self.dt = kp, ki, kd, dt_s
-        self.out_min, self.out_max = out_min, out_max
         # Exact discretization of the first-order low-pass 1/(τs + 1), τ = 1/(2π·fc).
-        self.d_alpha = 1.0 if d_cutoff_hz is None else 1.0 - math.exp(-2.0 * math.pi * d_cutoff_hz * dt_s)
-        self.i_limit = math.inf if i_limit is None else i_limit
-        self.integral = 0.0
-        self.d_state = 0.0
-        self.last_meas: float | None = None
+        d_alpha = 1.0 if d_cutoff_hz is None else 1.0 - math.exp(-2.0 * math.pi * d_cutoff_hz * dt_s)
+        limit = math.inf if i_limit is None else i_limit
+        self.params = np.array([kp, ki, kd, dt_s, out_min, out_max, d_alpha, limit], dtype=float)
+        self.state = np.zeros(HAS_LAST + 1)
 
     @classmethod
     def from_gains(cls, gains: PidGains, dt_s: float, out_min: float = -math.inf, out_max: float = math.inf) -> Pid:
         """A PID with the gains of a PidGains block."""
         return cls(gains.kp, gains.ki, gains.kd, dt_s, out_min, out_max, gains.d_cutoff_hz, gains.i_limit)
 
+    @property
+    def kp(self) -> float:
+        return self.params.item(KP)
+
+    @property
+    def ki(self) -> float:
+        return self.params.item(KI)
+
+    @property
+    def kd(self) -> float:
+        return self.params.item(KD)
+
+    @property
+    def i_limit(self) -> float:
+        return self.params.item(I_LIMIT)
+
+    @property
+    def integral(self) -> float:
+        """The integral term (output units)."""
+        return self.state.item(INTEGRAL)
+
     def reset(self, integral: float = 0.0) -> None:
         """Clear the derivative memory and set the integral term (output units)."""
-        self.integral = integral
-        self.d_state = 0.0
-        self.last_meas = None
+        self.state[:] = 0.0
+        self.state[INTEGRAL] = integral
 
     def update(self, setpoint: float, measurement: float, saturated: int = 0) -> float:
-        """The limited output for this period.
-
-        saturated: +1 (or −1) if a later stage is at its upper (lower) limit, so a positive (negative)
-        error must not wind the integral up further.
-        """
-        e = setpoint - measurement
-        if self.last_meas is not None:
-            raw = -(measurement - self.last_meas) / self.dt
-            self.d_state += self.d_alpha * (raw - self.d_state)
-        self.last_meas = measurement
-        pd = self.kp * e + self.kd * self.d_state
-        u = pd + self.integral
-        blocked = (e > 0.0 and (u >= self.out_max or saturated > 0)) or (
-            e < 0.0 and (u <= self.out_min or saturated < 0)
-        )
-        if not blocked:
-            lim = self.i_limit
-            i = self.integral + self.ki * e * self.dt
-            self.integral = lim if i > lim else (-lim if i < -lim else i)
-            u = pd + self.integral
-        return self.out_max if u > self.out_max else (self.out_min if u < self.out_min else u)
+        """The limited output for this period (saturated: as `pid_step`)."""
+        return float(pid_step(self.params, self.state, setpoint, measurement, saturated))
