@@ -61,15 +61,26 @@ def _prune(current: Path, max_age_s: float = 7 * 86400.0) -> None:
         pass  # no cache yet, or not ours to clean
 
 
-# Before any kernel is decorated: numba picks a function's cache directory when it is decorated.
+def _writable(path: Path) -> bool:
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        return os.access(path, os.W_OK)
+    except OSError:
+        return False
+
+
+# Before any kernel is decorated: numba picks a function's cache directory when it is decorated. Where no
+# cache can be written (a read-only home), each process compiles its kernels (about 5 s) instead.
 _CACHE = cache_dir()
-numba.config.CACHE_DIR = str(_CACHE)
-_prune(_CACHE)
+_CACHING = _writable(_CACHE)
+if _CACHING:
+    numba.config.CACHE_DIR = str(_CACHE)
+    _prune(_CACHE)
 
 
 def kernel(fn: F) -> F:
-    """Compile `fn` to machine code on first call (cached on disk)."""
-    return njit(cache=True, nogil=True)(fn)
+    """Compile `fn` to machine code on first call (cached on disk when a cache directory is writable)."""
+    return njit(cache=_CACHING, nogil=True)(fn)
 
 
 def fma(a: float, b: float, c: float) -> float:
