@@ -228,6 +228,17 @@ def _eso_input(p: np.ndarray, s: np.ndarray, y: float) -> tuple[float, float]:
 
 
 @kernel
+def _eso_predict(p: np.ndarray, s: np.ndarray, y: float, u: float) -> tuple[float, float, float]:
+    """The ESO's prediction over the step (exact for a constant acceleration z3 + b0·u) and its error
+    e = z1 − y against the new measurement: (z1, z2, e), for the correction that follows."""
+    h = p[H]
+    acc = s[Z3] + p[B0] * u
+    z1 = s[Z1] + h * (s[Z2] + 0.5 * h * acc)
+    z2 = s[Z2] + h * acc
+    return z1, z2, z1 - y
+
+
+@kernel
 def _limit_setpoint(p: np.ndarray, s: np.ndarray, sp: float) -> float:
     """Move the internal setpoint towards sp by at most rate_limit·h (the short way on a wrapped axis)."""
     d = sp - s[SP]
@@ -249,11 +260,7 @@ def _adrc_axis(p: np.ndarray, s: np.ndarray, setpoint: float, y: float) -> float
     """
     y, u_eso = _eso_input(p, s, y)
     h = p[H]
-    # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
-    acc = s[Z3] + p[B0] * u_eso
-    z1 = s[Z1] + h * (s[Z2] + 0.5 * h * acc)
-    z2 = s[Z2] + h * acc
-    e = z1 - y
+    z1, z2, e = _eso_predict(p, s, y, u_eso)
     ae = abs(e)
     if ae > p[ESO_DELTA]:  # fal(e, 0.5, δ) and fal(e, 0.25, δ), eq. 15: |e|^α·sign(e) outside δ
         fal05, fal025 = math.copysign(ae ** p[ESO_ALPHA1], e), math.copysign(ae ** p[ESO_ALPHA2], e)
@@ -295,11 +302,7 @@ def _ladrc_axis(p: np.ndarray, s: np.ndarray, setpoint: float, y: float) -> floa
     limited. LinearEso.update is written out here (bit-identical, as in _adrc_axis)."""
     y, u_eso = _eso_input(p, s, y)
     h = p[H]
-    # ESO predict (exact for constant acceleration z3 + b0·u), then correct with e = z1 − y.
-    acc = s[Z3] + p[B0] * u_eso
-    z1 = s[Z1] + h * (s[Z2] + 0.5 * h * acc)
-    z2 = s[Z2] + h * acc
-    e = z1 - y
+    z1, z2, e = _eso_predict(p, s, y, u_eso)
     s[Z1] = z1 = z1 - h * p[BETA1] * e
     s[Z2] = z2 = z2 - h * p[BETA2] * e
     s[Z3] = z3 = s[Z3] - h * p[BETA3] * e
