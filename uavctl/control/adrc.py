@@ -6,8 +6,9 @@ observer (ESO) estimates as z3 and the control law cancels. The TD is an explici
 the control period h from the old values; the ESOs predict over the step, then correct with the new
 measurement (see NonlinearEso).
 
-fhan, fal, fsg and the TD and ESO classes are the scalar reference (plain `math`); the controllers run
-the same expressions written out in numba kernels (uavctl.jit), one call for the three axes per tick.
+fhan and fal are kernels (uavctl.jit) that the controllers' kernels call; fsg and the TD and ESO classes
+are the scalar reference for the ESO and TD steps, which the controllers' kernels write out, one call
+for the three axes per tick.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ def fsg(x: float, d: float) -> float:
     return (_sign(x + d) - _sign(x - d)) * 0.5
 
 
+@kernel
 def fhan(x1: float, x2: float, r: float, h: float) -> float:
     """Han's time-optimal control synthesis function fhan(x1, x2, r, h) (eq. 14).
 
@@ -58,9 +60,15 @@ def fhan(x1: float, x2: float, r: float, h: float) -> float:
 
 def fal(e: float, alpha: float, delta: float) -> float:
     """fal(e, α, δ) = |e|^α·sign(e) for |e| > δ, e / δ^(1−α) inside (eq. 15); odd, continuous at δ."""
+    return _fal(e, alpha, delta, delta ** (1.0 - alpha))
+
+
+@kernel
+def _fal(e: float, alpha: float, delta: float, div: float) -> float:
+    """fal with its linear-zone divisor div = δ^(1−α) given (the controllers compute it once)."""
     if abs(e) > delta:
         return math.copysign(abs(e) ** alpha, e)
-    return e / delta ** (1.0 - alpha)
+    return e / div
 
 
 class TrackingDifferentiator:
@@ -253,43 +261,30 @@ def _limit_setpoint(p: np.ndarray, s: np.ndarray, sp: float) -> float:
 def _adrc_axis(p: np.ndarray, s: np.ndarray, setpoint: float, y: float) -> float:
     """One control step of Han's ADRC axis: setpoint and measured angle (rad) -> torque (N·m), limited.
 
-    NonlinearEso.update, TrackingDifferentiator.update, fhan and fal are written out here, each line
-    the reference's expression in the same order, so the result is bit-identical (tests/test_adrc.py
-    checks it). The ESO's fal exponents 0.5 and 0.25 are read from `p`: as compile-time constants
-    LLVM would turn x**0.5 into sqrt(x), which does not always round like libm's pow.
+    NonlinearEso.update and TrackingDifferentiator.update are written out here around fhan and fal,
+    each line the reference's expression in the same order, so the result is bit-identical
+    (tests/test_adrc.py checks it). The ESO's fal exponents 0.5 and 0.25 are read from `p`: as
+    compile-time constants LLVM would turn x**0.5 into sqrt(x), which does not always round like
+    libm's pow.
     """
     y, u_eso = _eso_input(p, s, y)
     h = p[H]
     z1, z2, e = _eso_predict(p, s, y, u_eso)
-    ae = abs(e)
-    if ae > p[ESO_DELTA]:  # fal(e, 0.5, δ) and fal(e, 0.25, δ), eq. 15: |e|^α·sign(e) outside δ
-        fal05, fal025 = math.copysign(ae ** p[ESO_ALPHA1], e), math.copysign(ae ** p[ESO_ALPHA2], e)
-    else:  # and e / δ^(1−α) inside
-        fal05, fal025 = e / p[ESO_DIV1], e / p[ESO_DIV2]
+    fal05 = _fal(e, p[ESO_ALPHA1], p[ESO_DELTA], p[ESO_DIV1])  # fal(e, 0.5, δ)
+    fal025 = _fal(e, p[ESO_ALPHA2], p[ESO_DELTA], p[ESO_DIV2])  # fal(e, 0.25, δ)
     s[Z1] = z1 = z1 - h * p[BETA01] * e
     s[Z2] = z2 = z2 - h * p[BETA02] * fal05
     s[Z3] = z3 = s[Z3] - h * p[BETA03] * fal025
-    # TD (eq. 13): v1 += h·v2, v2 += h·fhan(v1 − sp, v2, r0, h0), both from the old values,
-    # with fhan (eq. 14) in the closed form of fhan() above.
+    # TD (eq. 13): v1 += h·v2, v2 += h·fhan(v1 − sp, v2, r0, h0), both from the old values.
     sp = _limit_setpoint(p, s, setpoint)
     v1, v2 = s[V1], s[V2]
-    r, h0 = p[R0], p[H0]
-    dr = r * h0 * h0
-    a0 = h0 * v2
-    yr = v1 - sp + a0
-    ay = abs(yr)
-    if ay < dr:
-        a = a0 + yr
-    else:
-        a2 = a0 + math.copysign((math.sqrt(dr * (dr + 8.0 * ay)) - dr) * 0.5, yr)
-        a = a2 if ay > dr else 0.5 * (a0 + yr + a2)
-    fh = -r * a / dr if abs(a) <= dr else -math.copysign(r, a)
+    fh = fhan(v1 - sp, v2, p[R0], p[H0])
     s[V1] = v1 = v1 + h * v2
     s[V2] = v2 = v2 + h * fh
     # NLSEF (eq. 13): u0 = k1·fal(e1, α1, δ) + k2·fal(e2, α2, δ), u = (u0 − z3)/b0.
     e1, e2, d = v1 - z1, v2 - z2, p[DELTA]
-    fal1 = math.copysign(abs(e1) ** p[ALPHA1], e1) if abs(e1) > d else e1 / p[DIV1]
-    fal2 = math.copysign(abs(e2) ** p[ALPHA2], e2) if abs(e2) > d else e2 / p[DIV2]
+    fal1 = _fal(e1, p[ALPHA1], d, p[DIV1])
+    fal2 = _fal(e2, p[ALPHA2], d, p[DIV2])
     u = (p[K1] * fal1 + p[K2] * fal2 - z3) / p[B0]
     m = p[U_MAX]
     s[U] = u = m if u > m else (-m if u < -m else u)
