@@ -123,12 +123,8 @@ class ReferenceSelector:
 
     def newest_of_active(self, t_s: float, heights: Sequence[HeightSample]) -> tuple[HeightSource, HeightSample | None]:
         """Note `heights`, then return the active source and its newest sample among them (if any)."""
-        if not heights:
-            return self.active(t_s), None
-        last_t, last_z = self._last_t, self._last_z
         for sample in heights:
-            last_t[sample.source] = sample.t_s
-            last_z[sample.source] = sample.z_m
+            self.note(sample)
         source = self.active(t_s)
         for sample in reversed(heights):
             if sample.source == source:
@@ -136,17 +132,8 @@ class ReferenceSelector:
         return source, None
 
     def active(self, t_s: float, healthy: dict[str, bool] | None = None) -> HeightSource:
-        """The highest-priority available (and healthy, if `healthy` is given) source, or "none".
-
-        `available` written out for each source (this runs at the estimator rate, three times).
-        """
-        last_t, timeout = self._last_t, self._timeout
+        """The highest-priority available (and healthy, if `healthy` is given) source, or "none"."""
         for source in SOURCE_PRIORITY:
-            last = last_t.get(source)
-            if last is None or t_s - last > timeout:
-                continue
-            if source == "ultrasonic" and not self._last_z[source] <= self._us_max:
-                continue
-            if healthy is None or healthy[source]:
+            if self.available(source, t_s) and (healthy is None or healthy[source]):
                 return source
         return "none"
