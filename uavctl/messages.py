@@ -124,10 +124,3 @@ class HorizontalEstimate(NamedTuple):
     pos_xy_m: np.ndarray  # m, (2,)
     vel_xy_mps: np.ndarray  # m/s, (2,)
     pos_std_m: float  # m, 1-sigma (larger of the two axes)
-
-
-class ThrustTorque(NamedTuple):
-    """Collective thrust along body +z and body torques: what the mixer turns into rotor thrusts."""
-
-    collective_n: float  # N, along body +z
-    torque_b: np.ndarray  # N*m, (3,) roll, pitch, yaw torque, body frame
