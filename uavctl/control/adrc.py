@@ -324,13 +324,6 @@ def _ladrc_attitude(
         out[i] = _ladrc_axis(params[i], state[i], setpoint[i], y[i])
 
 
-@kernel
-def _set_applied(state: np.ndarray, u: np.ndarray) -> None:
-    """Replace each axis's last command by the torque actually commanded."""
-    for i in range(3):
-        state[i, U] = u[i]
-
-
 class _AxisBase:
     """Shared plumbing of one ADRC axis: first-call start, setpoint rate limit, wrap, output limit,
     and the torque the ESO is told was applied.
@@ -428,8 +421,7 @@ class AdrcAxis(_AxisBase):
         self.alpha1, self.alpha2, self.delta = gains.alpha1, gains.alpha2, gains.delta
         p = self.params
         p[R0], p[H0], p[BETA01], p[BETA02], p[BETA03] = self.r0, self.h0, self.beta01, self.beta02, self.beta03
-        # Han's ESO exponents, and the linear-zone divisors δ^(1 − α) of the inlined fal, the reference's
-        # very expressions.
+        # Han's ESO exponents, and fal's linear-zone divisors δ^(1 − α) (the expression `fal` computes).
         p[ESO_DELTA], p[ESO_ALPHA1], p[ESO_ALPHA2] = self.eso_delta, 0.5, 0.25
         p[ESO_DIV1], p[ESO_DIV2] = self.eso_delta ** (1.0 - 0.5), self.eso_delta ** (1.0 - 0.25)
         p[K1], p[K2], p[ALPHA1], p[ALPHA2], p[DELTA] = self.k1, self.k2, self.alpha1, self.alpha2, self.delta
@@ -510,7 +502,7 @@ class _AttitudeBase:
 
     def applied(self, torque_b: np.ndarray | tuple[float, float, float]) -> None:
         """Tell the observers the torque the mixer actually commanded, if it had to saturate further."""
-        _set_applied(self.state, torque_b if isinstance(torque_b, np.ndarray) else np.array(torque_b, dtype=float))
+        self.state[:, U] = torque_b
 
     def reset(self) -> None:
         """Forget all state; the next update starts from its measurement."""

@@ -29,14 +29,20 @@ ROLL, PITCH, YAW = 4, 5, 6
 
 
 @kernel
-def _unmix(k: np.ndarray, thrusts: np.ndarray, out: np.ndarray) -> None:
-    """out = B·T (B: rows 0-3 of k), each row as w_i = fma(B_i3, T3, fma(B_i2, T2, fma(B_i0, T0, B_i1·T1))).
+def _wrench_row(k: np.ndarray, i: int, t: np.ndarray) -> float:
+    """Row i of B·T (B: rows 0-3 of k) as fma(B_i3, T3, fma(B_i2, T2, fma(B_i0, T0, B_i1·T1))).
 
     That is the order and rounding of numpy's `B @ T` here (OpenBLAS dgemv on x86-64), which the
     flights were run with; written out, the result no longer depends on which BLAS kernel loads.
     """
+    return fma(k[i, 3], t[3], fma(k[i, 2], t[2], fma(k[i, 0], t[0], k[i, 1] * t[1])))
+
+
+@kernel
+def _unmix(k: np.ndarray, thrusts: np.ndarray, out: np.ndarray) -> None:
+    """out = B·T."""
     for i in range(4):
-        out[i] = fma(k[i, 3], thrusts[3], fma(k[i, 2], thrusts[2], fma(k[i, 0], thrusts[0], k[i, 1] * thrusts[1])))
+        out[i] = _wrench_row(k, i, thrusts)
 
 
 @kernel
@@ -115,7 +121,7 @@ def _mix_with_applied(
     """_mix into out, then the torque those thrusts produce (rows 1-3 of _unmix) into applied."""
     _mix(k, t_max, collective, torque, out)
     for i in range(1, 4):
-        applied[i - 1] = fma(k[i, 3], out[3], fma(k[i, 2], out[2], fma(k[i, 0], out[0], k[i, 1] * out[1])))
+        applied[i - 1] = _wrench_row(k, i, out)
 
 
 class Mixer:

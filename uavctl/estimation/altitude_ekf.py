@@ -133,8 +133,6 @@ class EkfConfig(Strict):
     """Which sources count as available for the height reference."""
 
 
-
-
 # The covariance maths below reproduces numpy's products bit for bit. numpy hands a 6x6 matrix product to
 # OpenBLAS's dgemm, whose kernel sums each entry as acc = 0; acc = fma(a[i, k], b[k, j], acc) for k = 0..5
 # (checked against numpy on random matrices); a (1x6)·(6x1) product goes to ddot, which sums the same way.

@@ -117,8 +117,7 @@ def _advance(
     """A step without a fix, in place (rows of s: [p, v, Ppp, Ppv, Pvv]); fills pos, vel and returns
     the larger position std."""
     if predict:
-        _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
-        _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
+        _predict_xy(s, dt, ax, ay, q_pp, q_pv, q_vv)
     pos[0], pos[1], vel[0], vel[1] = s[0, 0], s[1, 0], s[0, 1], s[1, 1]
     ppp = s[1, 2] if s[1, 2] > s[0, 2] else s[0, 2]  # max(x, y) as Python's builtin
     return math.sqrt(ppp)
@@ -146,8 +145,7 @@ def _advance_and_fuse(
     """`_advance` with the fix (gx, gy) fused behind the gate, or the position reset to it if it fails
     and `reset_on_fail`; returns whether it passed, and the larger position std."""
     if predict:
-        _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
-        _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
+        _predict_xy(s, dt, ax, ay, q_pp, q_pv, q_vv)
     yx, svx = _innovation(s[0], gx, r, d)
     yy, svy = _innovation(s[1], gy, r, d)
     passed = yx * yx <= gate2 * svx and yy * yy <= gate2 * svy
@@ -158,6 +156,13 @@ def _advance_and_fuse(
         s[0, 0], s[0, 2], s[0, 3] = gx, r, 0.0
         s[1, 0], s[1, 2], s[1, 3] = gy, r, 0.0
     return passed, _advance(s, pos, vel, False, dt, ax, ay, q_pp, q_pv, q_vv)
+
+
+@kernel
+def _predict_xy(s: np.ndarray, dt: float, ax: float, ay: float, q_pp: float, q_pv: float, q_vv: float) -> None:
+    """Both axes (rows of s) over dt with the accelerations ax, ay."""
+    _predict(s[0], dt, ax, q_pp, q_pv, q_vv)
+    _predict(s[1], dt, ay, q_pp, q_pv, q_vv)
 
 
 @kernel
