@@ -28,7 +28,6 @@ import os
 import socket
 import subprocess
 import sys
-import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
@@ -37,6 +36,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from uavctl.atomic import atomic_path
 from uavctl.flightlog import FlightLog, Window
 
 APP_ID = "uavctl"
@@ -446,19 +446,13 @@ class _Recorder:
 
 def write_recording(log: FlightLog, path: Path, recording_id: str | None = None) -> None:
     """Write the flight to `path` (.rrd) with the blueprint, atomically (temporary name, then rename)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")  # same directory: rename is atomic
-    try:
+    with atomic_path(path) as tmp:
         rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         rec.save(tmp, default_blueprint=blueprint(log))
         recorder = _Recorder(rec, log, finished=True)
         recorder.send(0, log.n)
         recorder.finish()
         rec.disconnect()  # flushes and writes the footer
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _has_display() -> bool:

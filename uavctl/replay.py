@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
+from uavctl.atomic import atomic_path, write_text
 from uavctl.estimation import Ahrs, AhrsConfig, AltitudeEkf, ComplementaryConfig, ComplementaryFilter, EkfConfig
 from uavctl.estimation.heights import BARO_SIGMA_M
 from uavctl.messages import HeightSample, ImuSample
@@ -264,9 +264,7 @@ def _write_json(result: ReplayResult, path: Path) -> None:
         "complementary_config": ComplementaryConfig().model_dump(),
         "baro_sigma_m": BARO_SIGMA_M,
     }
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=2))
-    os.replace(tmp, path)
+    write_text(path, json.dumps(doc, indent=2))
 
 
 _COLORS = {
@@ -282,21 +280,20 @@ def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
     (the truth is constant, so this is the error), and each vertical speed."""
     import rerun as rr
 
-    tmp = path.with_name(path.name + ".tmp")
-    rec = rr.RecordingStream("uavctl", recording_id=f"replay-{Path(result.log_path).stem}")
-    rec.save(str(tmp))
-    for name, (t, v) in result.series.items():
-        source, quantity = name.split("/")
-        entity = f"plots/{'height_deviation' if quantity == 'height' else 'vz'}/{source}"
-        values = v - np.mean(v[t >= t_from]) if quantity == "height" else v
-        rec.log(entity, rr.SeriesLines(colors=_COLORS[source], names=source, widths=2), static=True)
-        rec.send_columns(
-            entity,
-            indexes=[rr.TimeColumn("log_time", duration=np.asarray(t - t0, float))],
-            columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
-        )
-    rec.disconnect()
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        rec = rr.RecordingStream("uavctl", recording_id=f"replay-{Path(result.log_path).stem}")
+        rec.save(str(tmp))
+        for name, (t, v) in result.series.items():
+            source, quantity = name.split("/")
+            entity = f"plots/{'height_deviation' if quantity == 'height' else 'vz'}/{source}"
+            values = v - np.mean(v[t >= t_from]) if quantity == "height" else v
+            rec.log(entity, rr.SeriesLines(colors=_COLORS[source], names=source, widths=2), static=True)
+            rec.send_columns(
+                entity,
+                indexes=[rr.TimeColumn("log_time", duration=np.asarray(t - t0, float))],
+                columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
+            )
+        rec.disconnect()
 
 
 def _ratios(result: ReplayResult) -> dict[str, float] | None:
