@@ -26,7 +26,7 @@ from matplotlib.figure import Figure
 
 from uavctl.atomic import atomic_path, write_text
 from uavctl.flightlog import FlightLog, Window
-from uavctl.report_table import KEY_METRICS, lookup
+from uavctl.report_table import KEY_METRICS, lookup, mean_std, number
 
 FIGURES_DIR = "figures"
 REPORT_FILE = "report.md"
@@ -253,10 +253,6 @@ def _limit_to(ax: Axes, *series: np.ndarray, margin: float = 0.5) -> None:
 # --- sweep plots ---------------------------------------------------------------------------------------
 
 
-def _number(v: Any) -> float | None:
-    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
-
-
 def swept_params(runs: Sequence[Run]) -> list[str]:
     """Parameters (override key paths) that take more than one value among the runs."""
     keys = sorted({k for r in runs for k in r.params})
@@ -265,14 +261,14 @@ def swept_params(runs: Sequence[Run]) -> list[str]:
 
 def sweep_metrics(runs: Sequence[Run]) -> list[tuple[str, str]]:
     """(title, path) of the key metrics with numbers in these runs (at most SWEEP_METRICS_MAX)."""
-    cols = [(t, p) for t, p in KEY_METRICS if any(_number(lookup(r.result, p)) is not None for r in runs)]
+    cols = [(t, p) for t, p in KEY_METRICS if any(number(lookup(r.result, p)) is not None for r in runs)]
     return cols[:SWEEP_METRICS_MAX]
 
 
 def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]], path: Path) -> Path:
     """Metric versus one swept parameter: mean ± std over seeds, one line per other-settings group."""
     xs_all = sorted({json.dumps(r.params.get(param), default=str) for r in runs})
-    numeric = all(_number(json.loads(x)) is not None for x in xs_all)
+    numeric = all(number(json.loads(x)) is not None for x in xs_all)
     position = {x: (float(json.loads(x)) if numeric else i) for i, x in enumerate(xs_all)}
     groups: dict[str, dict[str, list[Run]]] = {}
     for r in runs:
@@ -291,7 +287,7 @@ def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]
         for gi, (key, by_x) in enumerate(sorted(groups.items())):
             pts = []
             for x, rs in by_x.items():
-                vals = [v for v in (_number(lookup(r.result, mpath)) for r in rs) if v is not None]
+                vals = [v for v in (number(lookup(r.result, mpath)) for r in rs) if v is not None]
                 if vals:
                     pts.append((position[x], float(np.mean(vals)), float(np.std(vals, ddof=1))
                                 if len(vals) > 1 else 0.0))
@@ -313,15 +309,6 @@ def fig_sweep(runs: Sequence[Run], param: str, metrics: Sequence[tuple[str, str]
 
 
 # --- tables --------------------------------------------------------------------------------------------
-
-
-def _mean_std(values: Sequence[Any]) -> str:
-    vals = [v for v in (_number(x) for x in values) if v is not None]
-    if not vals:
-        return "-"
-    if len(vals) == 1:
-        return f"{vals[0]:.3g}"
-    return f"{np.mean(vals):.3g} ± {np.std(vals, ddof=1):.2g}"
 
 
 def _md_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
@@ -347,16 +334,16 @@ def group_table(runs: Sequence[Run]) -> list[str]:
     for (controller, estimator, params), rs in sorted(groups.items()):
         not_ok = sum(r.result.get("outcome") != "ok" for r in rs)
         rows.append([controller, estimator, params, str(len(rs)), str(not_ok),
-                     *(_mean_std([lookup(r.result, p) for r in rs]) for _, p in cols)])
+                     *(mean_std([lookup(r.result, p) for r in rs]) for _, p in cols)])
     return _md_table(["controller", "estimator", "parameters", "runs", "not ok", *(t for t, _ in cols)], rows)
 
 
 def worst_runs(runs: Sequence[Run], n: int = WORST_PER_SCENARIO) -> tuple[str | None, list[Run]]:
     """The `n` worst runs of one scenario: not-ok outcomes first, then the largest WORST_BY metric."""
-    metric = next((p for p in WORST_BY if any(_number(lookup(r.result, p)) is not None for r in runs)), None)
+    metric = next((p for p in WORST_BY if any(number(lookup(r.result, p)) is not None for r in runs)), None)
 
     def badness(r: Run) -> tuple[bool, float]:
-        v = _number(lookup(r.result, metric)) if metric else None
+        v = number(lookup(r.result, metric)) if metric else None
         return (r.result.get("outcome") == "ok", -(v if v is not None else -math.inf))
 
     return metric, sorted(runs, key=badness)[:n]
@@ -470,7 +457,7 @@ def _markdown(root: Path, runs: list[Run], by_scenario: dict[str, list[Run]],
     for scenario, rs in sorted(by_scenario.items()):
         metric, worst = worst_runs(rs)
         for r in worst:
-            value = _number(lookup(r.result, metric)) if metric else None
+            value = number(lookup(r.result, metric)) if metric else None
             rec = f"[flight.rrd]({_rel(r.recording, root)})" if r.recording else "no recording"
             rows.append([scenario, f"[{_rel(r.run_dir, root)}]({_rel(r.run_dir / 'result.json', root)})",
                          str(r.result.get("outcome")), f"{metric.removeprefix('metrics.')} = {value:.3g}"

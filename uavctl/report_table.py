@@ -29,8 +29,14 @@ def lookup(result: dict[str, Any], path: str) -> Any:
     return node
 
 
-def _fmt(values: Sequence[float]) -> str:
-    vals = [v for v in values if isinstance(v, int | float) and math.isfinite(v)]
+def number(v: Any) -> float | None:
+    """v as a float if it is a finite number (not a bool), else None."""
+    return float(v) if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) else None
+
+
+def mean_std(values: Sequence[Any]) -> str:
+    """"mean ± std" (sample std) of the finite numbers among values; one value alone; "-" for none."""
+    vals = [v for v in (number(x) for x in values) if v is not None]
     if not vals:
         return "-"
     mean = sum(vals) / len(vals)
@@ -59,7 +65,7 @@ def summarize(groups: dict[tuple[str, str], list[dict[str, Any]]]) -> list[dict[
             "not ok": str(crashed),
         }
         for title, path in cols:
-            row[title] = _fmt([lookup(r, path) for r in results])
+            row[title] = mean_std([lookup(r, path) for r in results])
         rows.append(row)
     return rows
 
@@ -85,5 +91,5 @@ def format_run(result: dict[str, Any]) -> str:
         head += f" at {result['outcome_time_s']:.2f} s ({result['outcome_cause']})"
     lines = [head]
     for title, path in used_columns([result]):
-        lines.append(f"  {title:<18} {_fmt([lookup(result, path)])}")
+        lines.append(f"  {title:<18} {mean_std([lookup(result, path)])}")
     return "\n".join(lines)
