@@ -46,6 +46,7 @@ from pydantic import AfterValidator, Field, ValidationError
 
 from uavctl.atomic import atomic_path, ensure_output_dir, write_json, write_text
 from uavctl.config import Strict
+from uavctl.lockstep.plan import plan_groups
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
 from uavctl.runner import run_to_dir
 from uavctl.safe_yaml import InputError, read_yaml
@@ -354,6 +355,52 @@ def execute_run(run: RunSpec, out_root: str, run_fn: RunFn) -> dict[str, Any]:
             "elapsed_s": time.perf_counter() - start}
 
 
+def execute_group(runs: Sequence[RunSpec], out_root: str, nthread: int = 1) -> list[dict[str, Any]]:
+    """Fly `runs` in lockstep (uavctl.lockstep) and return their statuses, in order; never raises for a
+    failed run. Each run's directory is written as soon as its flight ends; a flight that raises fails
+    alone. The group's time limit is the sum of its runs' (on expiry the flights still in the air time out).
+    """
+    from uavctl.lockstep import FlightSpec, fly_lockstep
+    from uavctl.runner import write_run
+
+    start = time.perf_counter()
+    statuses: list[dict[str, Any] | None] = [None] * len(runs)
+
+    def done(i: int, log: Any, exc: BaseException | None) -> None:
+        run = runs[i]
+        status, error, tb, result = "done", "", "", None
+        try:
+            if exc is not None:
+                raise exc
+            result = write_run(run.scenario, log, Path(out_root) / run.run_id, run.recording, run.scenario_file)
+        except Exception as err:  # as execute_run: a failing run is a row
+            status, error = "error", f"{type(err).__name__}: {err}"
+            tb = "".join(traceback.format_exception(err))
+        statuses[i] = {"status": status, "error": error, "traceback": tb, "result": result,
+                       "elapsed_s": time.perf_counter() - start}
+
+    limits = [r.timeout_s for r in runs]
+    timeout = None if None in limits else sum(t for t in limits if t is not None)
+    specs = [FlightSpec(r.scenario, r.controller, r.estimator, r.seed) for r in runs]
+    try:
+        try:
+            with _deadline(timeout):
+                fly_lockstep(specs, done, group_size=len(runs), nthread=nthread)
+        except RunTimeout:
+            for i in range(len(runs)):
+                if statuses[i] is None:
+                    statuses[i] = {"status": "timeout", "elapsed_s": time.perf_counter() - start,
+                                   "error": f"RunTimeout: its lockstep group of {len(runs)} runs exceeded "
+                                            f"their summed run timeouts of {timeout:g} s"}
+    except Exception as exc:  # the group itself failed (not one flight): every run without a result fails
+        for i in range(len(runs)):
+            if statuses[i] is None:
+                statuses[i] = {"status": "error", "error": f"{type(exc).__name__}: {exc}",
+                               "traceback": traceback.format_exc(), "elapsed_s": time.perf_counter() - start}
+    return [s if s is not None else {"status": "error", "error": "the lockstep group did not fly this run"}
+            for s in statuses]
+
+
 def _worker_init(parent_pid: int) -> None:
     """Process-pool worker set-up: leave Ctrl-C to the driver, exit if the driver is killed, one BLAS thread."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -643,17 +690,22 @@ def run_batch(
     max_in_flight: int = 4,
     progress: Progress | None = None,
     summary_every_s: float = 1.0,
+    lockstep: int = 1,
+    lockstep_threads: int = 1,
 ) -> BatchResult:
     """Fly `runs` on `executor` into `out_dir`, skipping those already finished there.
 
-    At most `max_in_flight` runs are submitted at a time (a little more than the executor's workers),
+    At most `max_in_flight` tasks are submitted at a time (a little more than the executor's workers),
     so that Ctrl-C has little to cancel and the summary follows the runs. `run_fn` has the signature of
     `runner.run_to_dir` and must be picklable (a module-level function) for process and Dask executors.
+    `lockstep` > 1 (with the default `run_fn`): compatible runs fly in lockstep groups of at most that
+    many, one task per group (uavctl.lockstep.plan), each on `lockstep_threads` MuJoCo threads.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     with _locked(out):
-        return _run_locked(runs, out, executor, run_fn, max_in_flight, progress, summary_every_s)
+        return _run_locked(runs, out, executor, run_fn, max_in_flight, progress, summary_every_s,
+                           lockstep if run_fn is run_to_dir else 1, lockstep_threads)
 
 
 @contextmanager
@@ -681,7 +733,8 @@ def _locked(out: Path) -> Iterator[None]:
 
 
 def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: RunFn, max_in_flight: int,
-                progress: Progress | None, summary_every_s: float) -> BatchResult:
+                progress: Progress | None, summary_every_s: float, lockstep: int = 1,
+                lockstep_threads: int = 1) -> BatchResult:
     """run_batch, once the folder is locked."""
     summary = _Summary(out, [r.run_id for r in runs], summary_every_s)
     summary.keep_earlier(read_summary(out))
@@ -702,15 +755,17 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
     progress = progress or LineProgress(sys.stderr)
     progress.start(len(todo), len(runs) - len(todo))
     outcome = BatchResult([], len(runs), len(runs) - len(todo))
-    in_flight: dict[Future, RunSpec] = {}
+    in_flight: dict[Future, list[RunSpec]] = {}
 
-    def finish(fut: Future, run: RunSpec) -> None:
+    def finish(fut: Future, task: list[RunSpec]) -> None:
         try:
-            status = fut.result()
+            statuses = fut.result()
+            statuses = [statuses] if isinstance(statuses, dict) else statuses
         except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
-            status = {"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
-                      "traceback": "".join(traceback.format_exception(exc))}
-        record(run, status)
+            statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
+                         "traceback": "".join(traceback.format_exception(exc))}] * len(task)
+        for run, status in zip(task, statuses, strict=True):
+            record(run, status)
 
     def record(run: RunSpec, status: dict[str, Any]) -> None:
         row = summary_row(run, status, out / run.run_id, resumed=False)
@@ -720,21 +775,27 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
         summary.add(row)
         progress.advance(row)
 
-    queue = iter(todo)
+    workers = max(1, max_in_flight - 1)  # run_batch's callers give a slot or so more than the workers
+    tasks = plan_groups(todo, lockstep, workers) if lockstep > 1 else [[run] for run in todo]
     try:
         try:
-            for run in queue:
+            for task in tasks:
                 while len(in_flight) >= max_in_flight:
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
                         finish(fut, in_flight.pop(fut))
-                _prepare(out / run.run_id)
+                for run in task:
+                    _prepare(out / run.run_id)
                 try:
-                    fut = executor.submit(execute_run, run, str(out), run_fn)
+                    if len(task) == 1:
+                        fut = executor.submit(execute_run, task[0], str(out), run_fn)
+                    else:
+                        fut = executor.submit(execute_group, task, str(out), lockstep_threads)
                 except Exception as exc:  # a broken pool refuses work: the run fails, the others get a try
-                    record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
+                    for run in task:
+                        record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
                     continue
-                in_flight[fut] = run
+                in_flight[fut] = task
             while in_flight:
                 done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
@@ -839,6 +900,12 @@ def main_batch(args: argparse.Namespace) -> int:
         raise SweepError(f"--seeds {args.seeds}: must be at least 1")
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise SweepError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
+    lockstep = 1 if getattr(args, "no_lockstep", False) else getattr(args, "lockstep", 1)
+    if lockstep < 1:
+        raise SweepError(f"--lockstep {lockstep}: must be at least 1 (1 or --no-lockstep: every run on its own)")
+    threads = getattr(args, "lockstep_threads", 1)
+    if threads < 1:
+        raise SweepError(f"--lockstep-threads {threads}: must be at least 1")
     out = ensure_output_dir(args.out, "--out", create=False)  # created once the plan is valid
     runs = plan_runs(args.spec, seeds=args.seeds, recording=not args.no_recording,
                      run_timeout_s=args.run_timeout)
@@ -846,7 +913,8 @@ def main_batch(args: argparse.Namespace) -> int:
     check_plugins(runs)
     progress: Progress = LineProgress(sys.stderr) if args.quiet else BarProgress(sys.stderr)
     with _sigterm_interrupts(), open_executor(args.scheduler, args.workers, len(runs)) as (executor, slots):
-        result = run_batch(runs, out, executor, max_in_flight=slots, progress=progress)
+        result = run_batch(runs, out, executor, max_in_flight=slots, progress=progress, lockstep=lockstep,
+                           lockstep_threads=threads)
         if result.abandoned and not args.scheduler:
             _stop_local_workers()
     outcomes = [r["outcome"] for r in result.rows if r["status"] == "done"]

@@ -61,6 +61,8 @@ def fly(
 class Flight:
     """One flight's wiring and its scheduler; `run()` flies it once (= begin, advance to the end, finish)."""
 
+    plant_class: Callable[..., Plant] = Plant  # a lockstep flight's plant is a row of a batch (uavctl.lockstep)
+
     def __init__(
         self, scn: Scenario, controller: str | None, estimator: str | None, seed: int | None
     ) -> None:
@@ -70,7 +72,7 @@ class Flight:
         self.seed = scn.seed if seed is None else seed
         rates = scn.rates_hz
         v = scn.vehicle
-        self.plant = plant = Plant(
+        self.plant = plant = self.plant_class(
             v.model,
             physics_hz=rates.physics,
             crash=CrashLimits(math.radians(v.crash_tilt_deg), v.crash_impact_speed_mps),
@@ -117,7 +119,6 @@ class Flight:
         )
         self.log: FlightLog | None = None  # set by begin()
         self.k = 0  # the next physics tick to fly
-        self._next_guide = 0  # the next tick at which guidance has work
         self.done = False
 
     # --- stepping --------------------------------------------------------------------------------
@@ -181,6 +182,7 @@ class Flight:
             live(log) if live else None,
             s.log,
         )
+        self.visit = self._visitor()
         return log
 
     def advance(self, n_ticks: int | None = None) -> bool:
@@ -193,59 +195,79 @@ class Flight:
             raise RuntimeError("call begin() before advance()")
         if self.done:
             return False
-        s, plant = self.schedule, self.plant
-        dt, base, end, hold = s.dt_s, s.base, s.n_ticks, s.hold_ticks
-        p_est, p_hgt, p_att, p_log = s.estimator, s.height, s.attitude, s.log
+        s, plant, visit = self.schedule, self.plant, self.visit
+        base, end, hold = s.base, s.n_ticks, s.hold_ticks
         k = self.k
         stop = end + 1 if n_ticks is None else min(k + n_ticks, end + 1)
-        # the stages' calls, bound once (an attribute lookup per call adds up at 500 Hz)
-        poll, disturb = self.sensors.poll, self.disturbances.apply
-        sense, estimate, guide = self.navigation.sense, self.navigation.estimate, self.guidance.step
-        height, attitude, write = self.height.step, self.attitude.step, self.logger.write
         step_physics, hold_still = plant.step, plant.hold
-        next_guide = self._next_guide
         try:
             while k < stop:
-                t = k * dt
-                meas = poll(k)  # sensing: sensors (+ interference)
-                flying = k >= hold  # before that the vehicle is held while the estimators align
-                if flying:
-                    # Not while held: the pinned vehicle's accelerometer must read rest (the holding hand
-                    # would cancel the wind), or the at-rest alignment learns the wind as a sensor bias.
-                    disturb(plant, k)
-                sense(k, meas)
-                if k % p_est == 0:
-                    estimate(t)
-                if k >= next_guide:  # guidance says when it next has work (most ticks it has none)
-                    next_guide = guide(k, t, flying)
-                if flying:
-                    if k % p_hgt == 0:
-                        height()
-                    if k % p_att == 0:
-                        attitude()
-                if k % p_log == 0:
-                    pos, vel = write(t)
-                    outcome = self._outcome(pos, vel, self._start_xyz) if flying else None
-                    if outcome is not None:
-                        log = self.log
-                        log.outcome, log.outcome_cause = outcome
-                        log.outcome_time_s = t
-                        self.done = True
-                        break
-                if k == end:
-                    self.done = True
+                if visit(k):
                     break
                 step = base if k + base <= end else end - k
                 step_physics(step)
                 k += step
                 if k <= hold:
                     hold_still()
-        except PluginError as exc:  # a plug-in failed: the run's outcome, with the plug-in's name and error
-            log = self.log
-            log.outcome, log.outcome_cause, log.outcome_time_s = "error", str(exc), k * dt
-            self.done = True
-        self.k, self._next_guide = k, next_guide
+        except PluginError as exc:
+            self.plugin_failed(exc, k)
+        self.k = k
         return not self.done
+
+    def plugin_failed(self, exc: PluginError, k: int) -> None:
+        """A plug-in failed at tick k: the run's outcome, with the plug-in's name and error."""
+        log = self.log
+        log.outcome, log.outcome_cause, log.outcome_time_s = "error", str(exc), k * self.schedule.dt_s
+        self.done = True
+
+    def _visitor(self) -> Callable[[int], bool]:
+        """The stages of one visited tick k, in their order, as one call: `visit(k)` is True once the
+        flight is over (an outcome, or the last tick). The physics step after it is the caller's (the
+        solo loop's `plant.step`, or a lockstep group's batch step)."""
+        s, plant = self.schedule, self.plant
+        dt, end, hold = s.dt_s, s.n_ticks, s.hold_ticks
+        p_est, p_hgt, p_att, p_log = s.estimator, s.height, s.attitude, s.log
+        # the stages' calls, bound once (an attribute lookup per call adds up at 500 Hz)
+        poll, disturb = self.sensors.poll, self.disturbances.apply
+        sense, estimate, guide = self.navigation.sense, self.navigation.estimate, self.guidance.step
+        height, attitude, write = self.height.step, self.attitude.step, self.logger.write
+        outcome_of, start = self._outcome, self._start_xyz
+        next_guide = 0  # the next tick at which guidance has work
+
+        def visit(k: int) -> bool:
+            nonlocal next_guide
+            t = k * dt
+            meas = poll(k)  # sensing: sensors (+ interference)
+            flying = k >= hold  # before that the vehicle is held while the estimators align
+            if flying:
+                # Not while held: the pinned vehicle's accelerometer must read rest (the holding hand
+                # would cancel the wind), or the at-rest alignment learns the wind as a sensor bias.
+                disturb(plant, k)
+            sense(k, meas)
+            if k % p_est == 0:
+                estimate(t)
+            if k >= next_guide:  # guidance says when it next has work (most ticks it has none)
+                next_guide = guide(k, t, flying)
+            if flying:
+                if k % p_hgt == 0:
+                    height()
+                if k % p_att == 0:
+                    attitude()
+            if k % p_log == 0:
+                pos, vel = write(t)
+                outcome = outcome_of(pos, vel, start) if flying else None
+                if outcome is not None:
+                    log = self.log
+                    log.outcome, log.outcome_cause = outcome
+                    log.outcome_time_s = t
+                    self.done = True
+                    return True
+            if k == end:
+                self.done = True
+                return True
+            return False
+
+        return visit
 
     def finish(self) -> FlightLog:
         """Close the flight (flying it to the end if needed) and return its log, trimmed to the rows written."""

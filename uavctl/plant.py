@@ -238,6 +238,10 @@ class Plant:
     # --- truth ---------------------------------------------------------------------------------
     @property
     def t_s(self) -> float:
+        return self._clock()
+
+    def _clock(self) -> float:
+        """s, the simulation time (a lockstep plant reads its batch row's)."""
         return float(self.data.time)
 
     @property
@@ -294,7 +298,7 @@ class Plant:
         quat = sd[s_quat]
         w, x, y, z = quat.tolist()
         return TrueState(
-            float(self.data.time),
+            self._clock(),
             sd[s_pos],
             sd[s_vel],
             quat,
@@ -317,18 +321,18 @@ class Plant:
         self._last_vz = float(self._vel[2])
         if cos_tilt < self._cos_max_tilt:
             return f"tilt {math.degrees(math.acos(max(-1.0, cos_tilt))):.0f} deg past the limit"
-        d = self.data
-        for i in range(d.ncon):
-            c = d.contact[i]
-            if (c.geom1 in self._ground_geoms) != (c.geom2 in self._ground_geoms):
-                impact = -min(vz_before, float(self._vel[2]))
-                if impact > self.crash_limits.max_impact_speed_mps:
-                    return f"hit the ground at {impact:.1f} m/s"
+        if self.on_ground():
+            impact = -min(vz_before, float(self._vel[2]))
+            if impact > self.crash_limits.max_impact_speed_mps:
+                return f"hit the ground at {impact:.1f} m/s"
         return None
 
     def on_ground(self) -> bool:
         """Whether any vehicle geom touches the ground."""
-        d = self.data
+        return self._touches_ground(self.data)
+
+    def _touches_ground(self, d: mujoco.MjData) -> bool:
+        """Whether a contact of `d` is between a ground geom and a vehicle geom."""
         return any(
             (d.contact[i].geom1 in self._ground_geoms) != (d.contact[i].geom2 in self._ground_geoms)
             for i in range(d.ncon)

@@ -98,6 +98,15 @@ def run_to_dir(
                 s.close()
     else:
         log = flight.run()
+    return write_run(scn, log, out_dir, recording, scenario_file)
+
+
+def write_run(
+    scn: Scenario, log: FlightLog, out_dir: Path, recording: bool = True, scenario_file: str | None = None
+) -> dict[str, Any]:
+    """Write a flown flight's run directory (flight.npz, flight.rrd, result.json last); its result dict."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
     log.save_npz(out_dir / "flight.npz")
     result = result_dict(scn, log, scenario_file)
     if recording:

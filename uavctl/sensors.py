@@ -392,6 +392,11 @@ class _Imu(_Sensor):
         self._j = 1  # the row the next reading goes to
         self._first_block = True
 
+    def rebind_truth(self) -> None:
+        """Take the plant's live truth view again (a lockstep plant moves its data into a batch row)."""
+        view = getattr(self._plant, "imu_truth_view", None)
+        self._view = view() if view is not None else None
+
     def _truth(self) -> np.ndarray:
         """The true specific force then rates, (6,): the plant's live view, or built from its properties."""
         view = self._view
@@ -703,6 +708,10 @@ class SensorSuite:
         if imu is None and mag is None and baro is None and gnss is None and rng is None:
             return _EMPTY
         return Measurements(imu, mag, baro, gnss, rng)  # type: ignore[arg-type]
+
+    def rebind_truth(self) -> None:
+        """Read the plant's live views again (after a lockstep plant moved its data into a batch row)."""
+        self._imu.rebind_truth()
 
     def gnss_solution(self) -> Solution | None:
         """The receiver's newest solution, with the link's truths (J/S, spoofer capture): for the log only."""

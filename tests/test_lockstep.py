@@ -1,0 +1,170 @@
+"""Lockstep batches (uavctl.lockstep): every flight's log is bit-identical to flying it alone."""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uavctl import batch
+from uavctl.flight import fly
+from uavctl.flightlog import FlightLog
+from uavctl.lockstep import FlightSpec, LockstepFlight, LockstepGroup, fly_lockstep
+from uavctl.lockstep.plan import plan_groups
+from uavctl.scenario import scenario_from_dict
+
+SHORT = {
+    "name": "lockstep_short",
+    "duration_s": 2.4,
+    "seed": 4,
+    "vehicle": {"start_pos_m": [0.0, 0.0, 3.0]},
+    "setpoints": {"altitude": [{"t_s": 0.0, "z_m": 3.0}], "attitude": [{"t_s": 1.3, "pitch_deg": 5.0}]},
+    "interference": [{"kind": "noise", "target": "gyro", "start_s": 1.3, "duration_s": 0.8, "factor": 3.0}],
+}
+TILT_CRASH = {"pushes": [{"start_s": 1.3, "duration_s": 0.5, "torque_nm": [3.0, 0, 0]}]}
+IMPACT = {"pushes": [{"start_s": 1.1, "duration_s": 1.3, "force_n": [0.0, 0.0, -30.0]}]}
+GUST = {"wind": {"mean_mps": [2.0, -1.0, 0.0]}, "payload": [{"t_s": 1.2, "extra_mass_kg": 0.2}]}
+
+
+def _same(a: FlightLog, b: FlightLog) -> None:
+    """Every column, the health matrix and the outcome, bit for bit."""
+    assert (a.n, a.outcome, a.outcome_cause, a.outcome_time_s) == (b.n, b.outcome, b.outcome_cause, b.outcome_time_s)
+    for key in a.series:
+        np.testing.assert_array_equal(a.series[key][: a.n], b.series[key][: b.n], err_msg=key)
+    np.testing.assert_array_equal(a.health[: a.n], b.health[: b.n])
+
+
+def _scenarios():
+    base = scenario_from_dict(SHORT)
+    faults = scenario_from_dict({**SHORT, "name": "lockstep_faults", "interference": [
+        {"kind": "bias", "target": "accel", "start_s": 1.2, "duration_s": 1.0, "step": [0.0, 0.0, 0.5]},
+        {"kind": "dropout", "target": "baro", "start_s": 1.2, "duration_s": 1.0}]})
+    tilt = scenario_from_dict({**SHORT, "name": "lockstep_tilt", "disturbances": TILT_CRASH})
+    impact = scenario_from_dict({**SHORT, "name": "lockstep_impact", "disturbances": IMPACT})
+    return base, faults, tilt, impact
+
+
+def _fly_all(specs, **kw) -> dict[int, tuple]:
+    out: dict[int, tuple] = {}
+    fly_lockstep(specs, lambda i, log, exc: out.__setitem__(i, (log, exc)), **kw)
+    return out
+
+
+def test_a_mixed_group_matches_each_flight_flown_alone():
+    base, faults, tilt, impact = _scenarios()
+    specs = [FlightSpec(base, "pid", None, 4), FlightSpec(base, "adrc", None, 5), FlightSpec(tilt, "adrc", None, 6),
+             FlightSpec(faults, "pid", "complementary", 7), FlightSpec(impact, "pid", None, 8),
+             FlightSpec(faults, "ladrc", None, 9), FlightSpec(base, "adrc", "truth", 10)]
+    done = _fly_all(specs, group_size=3, nthread=2)  # groups of 3, 3 and 1
+    assert sorted(done) == list(range(len(specs)))
+    for i, s in enumerate(specs):
+        log, exc = done[i]
+        assert exc is None
+        _same(log, fly(s.scenario, s.controller, s.estimator, s.seed))
+    outcomes = [done[i][0].outcome for i in range(len(specs))]
+    assert outcomes[2] == "crashed" and "tilt" in done[2][0].outcome_cause  # mid-group: the others fly on
+    assert outcomes[4] == "crashed" and "hit the ground" in done[4][0].outcome_cause
+    assert outcomes.count("ok") == 5
+
+
+def test_per_flight_model_values_are_carried_into_the_batch():
+    """Wind and a payload dropped in flight change the flight's own MjModel; the batch reads it live."""
+    gust = scenario_from_dict({**SHORT, "name": "lockstep_gust", "disturbances": GUST})
+    specs = [FlightSpec(gust, "pid", None, 1), FlightSpec(scenario_from_dict(SHORT), "pid", None, 1)]
+    done = _fly_all(specs, group_size=2)
+    _same(done[0][0], fly(gust, "pid", None, 1))
+    _same(done[1][0], fly(specs[1].scenario, "pid", None, 1))
+    assert not np.array_equal(done[0][0].true_pos_w, done[1][0].true_pos_w)
+
+
+def test_a_failing_flight_stops_alone():
+    base = scenario_from_dict(SHORT)
+    flights = [LockstepFlight(base, "pid", None, s) for s in (1, 2, 3)]
+    wire = flights[1]._visitor
+
+    def broken_visitor():  # flight 1's stages raise from t = 1.5 s on
+        visit = wire()
+        return lambda k: visit(k) if k < 1500 else (_ for _ in ()).throw(RuntimeError("stage blew up"))
+
+    flights[1]._visitor = broken_visitor
+    done: dict[int, tuple] = {}
+    LockstepGroup(flights).run(lambda i, log, exc: done.__setitem__(i, (log, exc)))
+    assert isinstance(done[1][1], RuntimeError) and done[1][0] is None
+    for i in (0, 2):
+        _same(done[i][0], fly(base, "pid", None, i + 1))
+
+
+@pytest.fixture
+def plugin_module(tmp_path, monkeypatch):
+    (tmp_path / "lockplugins.py").write_text(
+        "import numpy as np\n"
+        "class FailsLater:\n"
+        "    def __init__(self, *, dt_s, inertia_kg_m2, mass_kg, params, **kwargs):\n"
+        "        pass\n"
+        "    def update(self, setpoint_rad, att):\n"
+        "        if att.t_s > 1.5:\n"
+        "            raise RuntimeError('gain table exhausted')\n"
+        "        return np.zeros(3)\n"
+        "    def reset(self):\n"
+        "        pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    yield "lockplugins:FailsLater"
+    sys.modules.pop("lockplugins", None)
+
+
+def test_a_failing_plugin_is_the_flights_outcome_as_flown_alone(plugin_module):
+    base = scenario_from_dict(SHORT)
+    specs = [FlightSpec(base, "pid", None, 1), FlightSpec(base, plugin_module, None, 1)]
+    done = _fly_all(specs, group_size=2)
+    assert done[1][0].outcome == "error" and "gain table exhausted" in done[1][0].outcome_cause
+    for i, s in enumerate(specs):
+        _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
+
+
+def _write_sweep(tmp_path: Path, plugin: str) -> Path:
+    scn = tmp_path / "short.yaml"
+    scn.write_text(yaml.safe_dump({**SHORT, "duration_s": 1.6}))
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text(yaml.safe_dump({"name": "ls", "scenarios": ["short.yaml"], "controllers": ["pid", "adrc", plugin],
+                                     "seeds": 3, "recording": False}))
+    return sweep
+
+
+def test_plugins_take_the_per_flight_path_and_groups_keep_workers_busy(plugin_module, tmp_path):
+    runs = batch.plan_runs([_write_sweep(tmp_path, plugin_module)])
+    groups = plan_groups(runs, size=4, workers=1)
+    plugin = [len(g) for g in groups if g[0].controller == plugin_module]
+    builtin = [len(g) for g in groups if g[0].controller != plugin_module]
+    assert all(r.controller != plugin_module for g in groups if len(g) > 1 for r in g)
+    assert plugin == [1, 1, 1]  # a plug-in without a vectorized path flies alone
+    assert sorted(builtin) == [2, 4]  # pid and adrc share groups: 6 built-in runs in groups of <= 4
+    assert [len(g) for g in plan_groups(runs, size=64, workers=3) if g[0].controller != plugin_module] == [2, 2, 2]
+
+
+def test_batch_lockstep_and_per_flight_write_identical_result_files(plugin_module, tmp_path):
+    runs = batch.plan_runs([_write_sweep(tmp_path, plugin_module)])
+    outs = {}
+    for name, size in (("lockstep", 4), ("solo", 1)):
+        with ThreadPoolExecutor(1) as ex:
+            res = batch.run_batch(runs, tmp_path / name, ex, max_in_flight=2, lockstep=size,
+                                  progress=batch.LineProgress(open("/dev/null", "w")))  # noqa: SIM115
+        assert res.failed == 0 and len(res.rows) == len(runs)
+        outs[name] = tmp_path / name
+    for run in runs:
+        for f in ("result.json", "flight.npz"):
+            a = (outs["lockstep"] / run.run_id / f).read_bytes()
+            assert a == (outs["solo"] / run.run_id / f).read_bytes(), (run.run_id, f)
+
+
+def test_cli_lockstep_options_are_checked(tmp_path, capsys):
+    from uavctl.cli import main as cli_main
+
+    scn = tmp_path / "s.yaml"
+    scn.write_text(yaml.safe_dump(SHORT))
+    assert cli_main(["batch", str(scn), "--out", str(tmp_path / "o"), "--lockstep", "0"]) == 2
+    assert "--lockstep 0" in capsys.readouterr().err
+    assert cli_main(["batch", str(scn), "--out", str(tmp_path / "o"), "--lockstep-threads", "0"]) == 2

@@ -1,0 +1,155 @@
+"""The lockstep scheduler: N flights of one schedule visit the same ticks together, one batch step between.
+
+At each visited tick every flight still flying runs its own stages (`Flight.visit`, the very code a
+solo flight runs, so each flight's result is bit-identical to flying it alone), then one
+`BatchPhysics.step` advances all of them. A flight that ends (an outcome, the last tick, a failing
+plug-in, an exception) is masked out at once and handed to `on_done`; the others go on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavctl.flight import Flight
+from uavctl.flightlog import FlightLog
+from uavctl.lockstep.physics import BatchPhysics, RowPlant
+from uavctl.registry import PluginError
+from uavctl.scenario import Scenario
+
+
+class LockstepFlight(Flight):
+    """A Flight whose plant becomes a row of its group's batch (`RowPlant`); otherwise the same flight."""
+
+    plant_class = RowPlant
+
+
+@dataclass(frozen=True)
+class FlightSpec:
+    """What to fly: a scenario with this attitude controller, altitude estimator and seed (None: the scenario's)."""
+
+    scenario: Scenario
+    controller: str | None = None
+    estimator: str | None = None
+    seed: int | None = None
+
+
+# on_done(index, log, error): the flight's log, or the exception that stopped it (log None)
+DoneFn = Callable[[int, FlightLog | None, BaseException | None], None]
+
+
+def schedule_key(flight: Flight) -> tuple:
+    """Flights with equal keys can fly in one group: one model file, one schedule (ticks, hold, end)."""
+    return (str(flight.scn.vehicle.model), flight.schedule)
+
+
+class LockstepGroup:
+    """Flights with one `schedule_key`, stepped together; `run(on_done)` flies them all."""
+
+    def __init__(self, flights: Sequence[LockstepFlight], nthread: int = 1) -> None:
+        keys = {schedule_key(f) for f in flights}
+        if len(keys) != 1:
+            raise ValueError("a lockstep group's flights must share the model file and the schedule")
+        self.flights = list(flights)
+        self.physics = BatchPhysics([f.plant for f in flights], nthread)
+        for f in self.flights:
+            f.sensors.rebind_truth()
+
+    def run(self, on_done: DoneFn) -> None:
+        """Fly every flight to its end; each is handed to `on_done` as soon as it is over."""
+        flights, physics = self.flights, self.physics
+        s = flights[0].schedule
+        base, end, hold = s.base, s.n_ticks, s.hold_ticks
+        visits: list[Callable[[int], bool]] = []
+        active: list[int] = []
+        for i, f in enumerate(flights):
+            try:
+                f.begin()
+            except Exception as exc:  # a flight that cannot start fails alone
+                on_done(i, None, exc)
+                visits.append(_ended)  # never visited: not active
+                continue
+            visits.append(f.visit)
+            active.append(i)
+        ids = self._ids(active)
+        k = 0
+        while active:
+            ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
+            failed: list[int] = []  # raised: handed on with their error
+            for i in active:
+                try:
+                    if visits[i](k):
+                        ended.append(i)
+                except PluginError as exc:  # as the solo loop: a failing plug-in is the run's outcome
+                    flights[i].plugin_failed(exc, k)
+                    ended.append(i)
+                except Exception as exc:  # a failing flight stops alone, its error is its result
+                    flights[i].done = True
+                    failed.append(i)
+                    on_done(i, None, exc)
+            if ended or failed:
+                for i in ended:
+                    self._finish(i, k, on_done)
+                active = [i for i in active if not flights[i].done]
+                if not active:
+                    break
+                ids = self._ids(active)
+            step = base if k + base <= end else end - k
+            physics.step(ids, step)
+            k += step
+            if k <= hold:
+                for i in active:
+                    flights[i].plant.hold()
+
+    def _ids(self, active: list[int]) -> np.ndarray | None:
+        """The simulations to step: None for all of them (the cheaper call), else their indices."""
+        return None if len(active) == len(self.flights) else np.array(active, dtype=np.int64)
+
+    def _finish(self, i: int, k: int, on_done: DoneFn) -> None:
+        """Close flight i, which ended at tick k, and hand it to `on_done`."""
+        f = self.flights[i]
+        f.k = k
+        try:
+            log = f.finish()
+        except Exception as exc:
+            on_done(i, None, exc)
+            return
+        on_done(i, log, None)
+
+
+def _ended(k: int) -> bool:
+    """The visit of a flight that never started."""
+    return True
+
+
+def fly_lockstep(
+    specs: Sequence[FlightSpec], on_done: DoneFn, group_size: int = 64, nthread: int = 1
+) -> None:
+    """Fly `specs` in lockstep groups of at most `group_size` flights sharing a `schedule_key`.
+
+    `on_done(i, log, error)` gets the index of the spec in `specs`. Flights are wired in order and a
+    group flies once it is full (the rest at the end), so at most one partial group per key is held.
+    """
+    if group_size < 1:
+        raise ValueError(f"group_size {group_size}: must be at least 1")
+    buckets: dict[tuple, list[tuple[int, LockstepFlight]]] = {}
+
+    def fly(members: list[tuple[int, LockstepFlight]]) -> None:
+        index = [i for i, _ in members]
+        group = LockstepGroup([f for _, f in members], nthread)
+        group.run(lambda j, log, exc: on_done(index[j], log, exc))
+
+    for i, spec in enumerate(specs):
+        try:
+            flight = LockstepFlight(spec.scenario, spec.controller, spec.estimator, spec.seed)
+        except Exception as exc:  # a flight that cannot be wired fails alone
+            on_done(i, None, exc)
+            continue
+        members = buckets.setdefault(schedule_key(flight), [])
+        members.append((i, flight))
+        if len(members) == group_size:
+            fly(buckets.pop(schedule_key(flight)))
+    for members in buckets.values():
+        fly(members)

@@ -1,0 +1,60 @@
+"""Which runs of a sweep can fly in lockstep, and in which groups.
+
+A run can join a group when its attitude controller and altitude estimator are built-ins (a Python
+plug-in takes the per-flight path); runs group by model file, rates, hold and duration (the engine splits
+a group further by the exact schedule, which sensor latencies and delay events also set). Groups are at
+most `size` runs and small enough that every worker gets one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Protocol, TypeVar
+
+from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
+from uavctl.scenario import Scenario
+
+
+class Run(Protocol):
+    """What planning reads of a run (batch.RunSpec has it)."""
+
+    scenario: Scenario
+    controller: str
+    estimator: str
+
+
+R = TypeVar("R", bound=Run)
+
+
+def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None:
+    """The runs with one key can fly in one group; None: this run takes the per-flight path."""
+    if not ATTITUDE_CONTROLLERS.is_builtin(controller):
+        return None
+    if estimator != TRUTH and not ALTITUDE_ESTIMATORS.is_builtin(estimator):
+        return None
+    v = scn.vehicle
+    return (str(v.model), scn.rates_hz.model_dump_json(), v.hold_s, scn.duration_s)
+
+
+def plan_groups(runs: Sequence[R], size: int, workers: int = 1) -> list[list[R]]:
+    """`runs` as lockstep groups (in plan order) and single runs: a group of one is a per-flight run.
+
+    Each key's runs are cut into groups of at most `size`, and into at least `workers` groups when there
+    are that many runs, so that a small sweep still keeps every worker busy.
+    """
+    if size < 1:
+        raise ValueError(f"lockstep group size {size}: must be at least 1")
+    buckets: dict[tuple, list[R]] = {}
+    out: list[list[R]] = []
+    rank = {id(run): i for i, run in enumerate(runs)}
+    for run in runs:
+        key = lockstep_key(run.scenario, run.controller, run.estimator) if size > 1 else None
+        if key is None:
+            out.append([run])
+        else:
+            buckets.setdefault(key, []).append(run)
+    for members in buckets.values():
+        n = min(size, max(1, math.ceil(len(members) / max(1, workers))))
+        out.extend(members[i : i + n] for i in range(0, len(members), n))
+    return sorted(out, key=lambda group: rank[id(group[0])])
