@@ -229,5 +229,6 @@ def load_tuned_gains() -> dict[str, Strict]:
 @functools.cache
 def _read_tuned_gains() -> dict[str, Strict]:
     text = resources.files("uavctl.control").joinpath(TUNED_GAINS_FILE).read_text(encoding="utf-8")
-    data = yaml.safe_load(text)
+    # our own file: libyaml's C loader (safe, 10x faster than the pure-Python one; every run reads this file)
+    data = yaml.load(text, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     return {key: model.model_validate(data[key]["gains"]) for key, model in GAIN_MODELS.items()}
