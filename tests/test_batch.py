@@ -433,7 +433,9 @@ def _wait_for_rows(summary: Path, n: int, proc: subprocess.Popen, timeout_s: flo
 
 
 def _start(spec: Path, out: Path, *extra: str) -> subprocess.Popen:
-    return subprocess.Popen([*UAVCTL, "batch", str(spec), "--out", str(out), "--quiet", *extra],
+    """The batch command, one run per task (--no-lockstep): these tests stop it between runs, and the
+    flights of a lockstep group end together (tests/test_lockstep.py covers lockstep batches)."""
+    return subprocess.Popen([*UAVCTL, "batch", str(spec), "--out", str(out), "--quiet", "--no-lockstep", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 

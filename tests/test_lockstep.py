@@ -130,19 +130,20 @@ def _write_sweep(tmp_path: Path, plugin: str) -> Path:
     scn.write_text(yaml.safe_dump({**SHORT, "duration_s": 1.6}))
     sweep = tmp_path / "sweep.yaml"
     sweep.write_text(yaml.safe_dump({"name": "ls", "scenarios": ["short.yaml"], "controllers": ["pid", "adrc", plugin],
-                                     "seeds": 3, "recording": False}))
+                                     "seeds": 8, "recording": False}))
     return sweep
 
 
 def test_plugins_take_the_per_flight_path_and_groups_keep_workers_busy(plugin_module, tmp_path):
     runs = batch.plan_runs([_write_sweep(tmp_path, plugin_module)])
-    groups = plan_groups(runs, size=4, workers=1)
+    groups = plan_groups(runs, size=64, workers=1)
     plugin = [len(g) for g in groups if g[0].controller == plugin_module]
     builtin = [len(g) for g in groups if g[0].controller != plugin_module]
     assert all(r.controller != plugin_module for g in groups if len(g) > 1 for r in g)
-    assert plugin == [1, 1, 1]  # a plug-in without a vectorized path flies alone
-    assert sorted(builtin) == [2, 4]  # pid and adrc share groups: 6 built-in runs in groups of <= 4
-    assert [len(g) for g in plan_groups(runs, size=64, workers=3) if g[0].controller != plugin_module] == [2, 2, 2]
+    assert plugin == [1] * 8  # a plug-in without a vectorized path flies alone
+    assert builtin == [2] * 8  # pid and adrc share groups: 16 built-in runs, 8 tasks per worker
+    assert sorted(len(g) for g in plan_groups(runs, size=64, workers=2)) == [1] * 24  # too few runs for groups
+    assert sorted(len(g) for g in plan_groups(runs * 20, size=12, workers=1))[-1] == 12
 
 
 def test_batch_lockstep_and_per_flight_write_identical_result_files(plugin_module, tmp_path):

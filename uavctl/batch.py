@@ -756,8 +756,11 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
     progress.start(len(todo), len(runs) - len(todo))
     outcome = BatchResult([], len(runs), len(runs) - len(todo))
     in_flight: dict[Future, list[RunSpec]] = {}
+    submitted: dict[Future, float] = {}
+    early: set[str] = set()  # runs of groups still flying whose result.json the driver has already recorded
 
     def finish(fut: Future, task: list[RunSpec]) -> None:
+        submitted.pop(fut, None)
         try:
             statuses = fut.result()
             statuses = [statuses] if isinstance(statuses, dict) else statuses
@@ -765,7 +768,22 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
             statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
                          "traceback": "".join(traceback.format_exception(exc))}] * len(task)
         for run, status in zip(task, statuses, strict=True):
+            if run.run_id in early and status["status"] == "done":
+                continue
             record(run, status)
+
+    def look_in_groups() -> None:
+        """Record the runs of flying groups that have written their result.json (a group reports to the
+        driver only when all its runs are over; the summary follows the runs meanwhile)."""
+        for fut, task in in_flight.items():
+            if len(task) > 1:
+                for run in task:
+                    if run.run_id not in early:
+                        result = finished_result(out / run.run_id, run)
+                        if result is not None:
+                            early.add(run.run_id)
+                            record(run, {"status": "done", "result": result,
+                                         "elapsed_s": time.monotonic() - submitted[fut]})
 
     def record(run: RunSpec, status: dict[str, Any]) -> None:
         row = summary_row(run, status, out / run.run_id, resumed=False)
@@ -784,6 +802,7 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
                         finish(fut, in_flight.pop(fut))
+                    look_in_groups()
                 for run in task:
                     _prepare(out / run.run_id)
                 try:
@@ -796,10 +815,12 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                         record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
                     continue
                 in_flight[fut] = task
+                submitted[fut] = time.monotonic()
             while in_flight:
                 done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
                     finish(fut, in_flight.pop(fut))
+                look_in_groups()
         except KeyboardInterrupt:
             outcome.interrupted = True
             for fut in list(in_flight):

@@ -3,7 +3,8 @@
 A run can join a group when its attitude controller and altitude estimator are built-ins (a Python
 plug-in takes the per-flight path); runs group by model file, rates, hold and duration (the engine splits
 a group further by the exact schedule, which sensor latencies and delay events also set). Groups are at
-most `size` runs and small enough that every worker gets one.
+most `size` runs, and small enough that every worker gets TASKS_PER_WORKER of them: the flights of a group
+end together, so smaller groups keep the summary, the progress and Ctrl-C following the runs.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ class Run(Protocol):
 
 
 R = TypeVar("R", bound=Run)
+TASKS_PER_WORKER = 8
 
 
 def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None:
@@ -40,8 +42,8 @@ def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None
 def plan_groups(runs: Sequence[R], size: int, workers: int = 1) -> list[list[R]]:
     """`runs` as lockstep groups (in plan order) and single runs: a group of one is a per-flight run.
 
-    Each key's runs are cut into groups of at most `size`, and into at least `workers` groups when there
-    are that many runs, so that a small sweep still keeps every worker busy.
+    Each key's runs are cut into groups of at most `size`, and into at least TASKS_PER_WORKER·`workers`
+    groups when there are that many runs, so that a small sweep still keeps every worker busy.
     """
     if size < 1:
         raise ValueError(f"lockstep group size {size}: must be at least 1")
@@ -55,6 +57,6 @@ def plan_groups(runs: Sequence[R], size: int, workers: int = 1) -> list[list[R]]
         else:
             buckets.setdefault(key, []).append(run)
     for members in buckets.values():
-        n = min(size, max(1, math.ceil(len(members) / max(1, workers))))
+        n = min(size, max(1, math.ceil(len(members) / (TASKS_PER_WORKER * max(1, workers)))))
         out.extend(members[i : i + n] for i in range(0, len(members), n))
     return sorted(out, key=lambda group: rank[id(group[0])])
