@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -330,10 +329,17 @@ def test_ctrl_c_cancels_pending_runs_and_keeps_what_finished(tmp_path, two_scena
     runs = batch.plan_runs(list(two_scenarios), seeds=2)
     runs += batch.plan_runs([write_scenario(tmp_path / "c.yaml", "gamma")], seeds=2)
     out = tmp_path / "out"
-    timer = threading.Timer(0.45, os.kill, (os.getpid(), signal.SIGINT))
+
+    class CtrlCAfterFirst(Recorder):
+        """Ctrl-C as soon as the first run has finished (an event, not a timer: a loaded machine is slow)."""
+
+        def advance(self, row):
+            super().advance(row)
+            if len(self.rows) == 1:
+                os.kill(os.getpid(), signal.SIGINT)
+
     with ProcessPoolExecutor(1, initializer=batch._worker_init, initargs=(os.getpid(),)) as ex:
-        timer.start()
-        result = batch.run_batch(runs, out, ex, run_fn=slow_fake_run, max_in_flight=2, progress=Recorder(out))
+        result = batch.run_batch(runs, out, ex, run_fn=slow_fake_run, max_in_flight=2, progress=CtrlCAfterFirst(out))
     assert result.interrupted
     done = [r["run_id"] for r in result.rows]
     assert 1 <= len(done) < len(runs)
