@@ -441,7 +441,7 @@ def flatten(prefix: str, node: Any, out: dict[str, Any]) -> None:
 
 
 def summary_row(run: RunSpec, status: dict[str, Any], run_dir: Path, resumed: bool) -> dict[str, Any]:
-    """One summary row: the run's parameters, how it ended, and its flattened metrics."""
+    """One summary row: the run's parameters, how it ended, its flattened metrics (and drawn vehicle)."""
     result = status.get("result") or {}
     row: dict[str, Any] = {
         "run_id": run.run_id, "scenario": run.scenario.name, "scenario_file": run.scenario_file,
@@ -454,6 +454,7 @@ def summary_row(run: RunSpec, status: dict[str, Any], run_dir: Path, resumed: bo
     for key, value in run.params.items():
         flatten(f"param.{key}", value, row)
     flatten("metrics", result.get("metrics") or {}, row)
+    flatten("physical", result.get("physical") or {}, row)  # a randomized flight's vehicle (uavctl/randomize.py)
     return row
 
 

@@ -229,7 +229,14 @@ def _sqrt_psd(m: np.ndarray) -> np.ndarray:
 class Disturbances:
     """Applies the configured wind, pushes and payload changes to the plant at the ticks the loop visits."""
 
-    def __init__(self, config: DisturbancesConfig, seed: int, physics_hz: int) -> None:
+    def __init__(
+        self,
+        config: DisturbancesConfig,
+        seed: int,
+        physics_hz: int,
+        mean_offset_mps: tuple[float, float, float] | None = None,
+    ) -> None:
+        """`mean_offset_mps`: added to the configured mean wind (a per-flight draw, uavctl/randomize.py)."""
         w = config.wind
         if physics_hz % w.rate_hz != 0:
             raise ValueError(
@@ -239,6 +246,8 @@ class Disturbances:
         self._hz = physics_hz
         self._wind_period = physics_hz // w.rate_hz
         self._mean = list(w.mean_mps)
+        if mean_offset_mps is not None:
+            self._mean = [a + b for a, b in zip(self._mean, mean_offset_mps, strict=True)]
         dt_w = 1.0 / w.rate_hz
         # turbulence axes: u along the mean horizontal wind, v to its left, w up
         heading = math.atan2(self._mean[1], self._mean[0]) if math.hypot(*self._mean[:2]) > 1e-9 else 0.0

@@ -13,6 +13,9 @@ Only the plant, the sensors and the logging read the true state. The estimators 
 the controllers see estimates, unless the scenario asks for the labelled "truth" estimator.
 A crash (tilt, hard impact) or a divergence (NaN, runaway) ends the flight as an outcome, not an error.
 
+With a `randomize` block, the flight's physical values are drawn from its seed (uavctl/randomize.py):
+the plant, sensors and wind use them; the controllers are built with the nominal mass and inertia.
+
 A flight can be stepped from outside (a Gymnasium environment does): `begin()`, then `advance(n)` as
 often as wanted, with `set_attitude_controller`, `hold_attitude_setpoint` or `hold_collective` in between,
 then `finish()`. Any split into `advance` calls gives the same bits as `run()`.
@@ -37,6 +40,7 @@ from uavctl.flightlog import FlightLog, Step, Window
 from uavctl.gnss.sources import tracks
 from uavctl.plant import CrashLimits, Plant
 from uavctl.plugins import build_altitude_estimator, build_attitude_controller, params_of
+from uavctl.randomize import draw, record
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH, PluginError
 from uavctl.scenario import Scenario, attitude_schedule
 from uavctl.sensors import SensorSuite
@@ -70,15 +74,21 @@ class Flight:
         self.seed = scn.seed if seed is None else seed
         rates = scn.rates_hz
         v = scn.vehicle
+        # the truth side's physical values (plant, sensors, wind); the controllers below keep the nominal ones
+        self.physical = physical = draw(scn.randomize, self.seed) if scn.randomize is not None else None
         self.plant = plant = Plant(
             v.model,
             physics_hz=rates.physics,
             crash=CrashLimits(math.radians(v.crash_tilt_deg), v.crash_impact_speed_mps),
+            physical=physical,
         )
         plant.reset(np.array(v.start_pos_m), math.radians(v.start_yaw_deg), on_ground=v.start_on_ground)
-        self.sensors = SensorSuite(plant, scn.sensors, rates, scn.interference, self.seed, scn.jammers, scn.spoofers)
+        self.sensors = SensorSuite(
+            plant, scn.sensors, rates, scn.interference, self.seed, scn.jammers, scn.spoofers, physical
+        )
         self._log_gnss_link = self.sensors.log_link  # bound now: a wrapper may replace self.sensors (uavctl.gym)
-        self.disturbances = Disturbances(scn.disturbances, self.seed, rates.physics)
+        wind_offset = physical.wind_offset_mps if physical is not None else None
+        self.disturbances = Disturbances(scn.disturbances, self.seed, rates.physics, wind_offset)
         truth_att = scn.estimator.attitude == TRUTH or self.estimator_kind == TRUTH
         self.ahrs = None if truth_att else make_ahrs(scn.estimator.ahrs, plant.model.opt.magnetic.copy())
         self.truth_attitude = TruthAttitude(plant.gravity)
@@ -153,6 +163,10 @@ class Flight:
         nav.set_columns(log.columns)
         log.windows = [Window(*w) for w in self.sensors.windows()]
         log.hold_s = scn.vehicle.hold_s
+        if self.physical is not None and plant.nominal_values is not None and plant.true_values is not None:
+            log.physical = record(
+                self.physical, plant.nominal_values, plant.true_values, scn.disturbances.wind.mean_mps
+            )
         log.steps = self._steps()
         log.emitters = tracks(scn.jammers, scn.spoofers, scn.duration_s)
         start = plant.pos_w

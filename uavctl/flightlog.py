@@ -43,7 +43,8 @@ steps (setpoint steps: channel, t_s, value before, value after; angles in rad, a
 emitters (GNSS jammers and spoofers: kind, name, t_s and pos_m lists; uavctl.gnss.sources.tracks).
 outcome_time_s, outcome_cause, windows (interference: kind, target, start_s, end_s),
 steps (setpoint steps: channel, t_s, value before, value after; angles in rad, altitude in m) and
-health_events (t_s, sensor, state, reason: each change of a sensor's state).
+health_events (t_s, sensor, state, reason: each change of a sensor's state), and physical (the drawn
+vehicle, only when the scenario randomizes: uavctl/randomize.py).
 """
 
 from __future__ import annotations
@@ -181,6 +182,7 @@ class FlightLog:
     steps: list[Step] = field(default_factory=list)
     emitters: list[dict] = field(default_factory=list)
     hold_s: float = 0.0
+    physical: dict | None = None  # the drawn physical values, when the scenario randomizes (uavctl/randomize.py)
     health_events: list[HealthEvent] = field(default_factory=list)
     ekf_track: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     ekf_nis: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -267,6 +269,7 @@ class FlightLog:
             "steps": [s.__dict__ for s in self.steps],
             "emitters": self.emitters,
             "health_events": [e.__dict__ for e in self.health_events],
+            **({"physical": self.physical} if self.physical is not None else {}),
         }
 
     def save_npz(self, path: Path) -> None:

@@ -64,12 +64,15 @@ class BiasedWhite:
         white_sigma: Sequence[float],
         turn_on_sigma: Sequence[float],
         rw_step: Sequence[float],
+        bias_offset: Sequence[float] | None = None,
     ) -> None:
         self._rng = rng
         self._n = len(white_sigma)
         self._white_sigma = np.asarray(white_sigma, dtype=float)
         self._rw = np.asarray(rw_step, dtype=float)
         self._next_bias = rng.standard_normal(self._n) * np.asarray(turn_on_sigma, dtype=float)
+        if bias_offset is not None:  # a constant added to the turn-on bias (a drawn calibration error)
+            self._next_bias = self._next_bias + np.asarray(bias_offset, dtype=float)
         self.bias = np.empty((0, self._n))
         self.white = np.empty((0, self._n))
         self.total = np.empty((0, self._n))

@@ -2,6 +2,10 @@
 
 Only the plant and the sensors may read the true state (`truth()` and the properties below); estimators
 and controllers get measurements and estimates instead.
+
+A `PhysicalDraw` (uavctl/randomize.py) changes this plant's own MjModel at construction (mass, inertia,
+motor lag, thrust limits); `mass_kg`, `inertia_b`, `hover_thrust_n` and `rotor_max_n` stay the model
+file's nominal values, which is what the controllers are told.
 """
 
 from __future__ import annotations
@@ -12,8 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from uavctl import randomize
 from uavctl.messages import TrueState
 from uavctl.mujoco_env import mujoco
+from uavctl.randomize import ModelValues, PhysicalDraw
 from uavctl.rotations import quat_to_euler
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -116,6 +122,7 @@ class Plant:
         model_path: str | Path | None = None,
         physics_hz: int | None = None,
         crash: CrashLimits | None = None,
+        physical: PhysicalDraw | None = None,
     ) -> None:
         self.model = load_model(model_path)
         m = self.model
@@ -129,8 +136,8 @@ class Plant:
             raise ModelError(f"timestep {m.opt.timestep} s is not 1/N of a second")
         self.dt_s = m.opt.timestep
         self.gravity = float(-m.opt.gravity[2])
+        # nominal values (the model file's): what the controllers are told, also under randomization
         self.mass_kg = float(m.body_subtreemass[self.body_id])
-        self._nominal_body_mass = float(m.body_mass[self.body_id])
         # Inertia about the CoM in body axes: MuJoCo stores principal moments in the frame body_iquat.
         rot = np.empty(9)
         mujoco.mju_quat2Mat(rot, m.body_iquat[self.body_id])
@@ -139,6 +146,12 @@ class Plant:
         self.hover_thrust_n = self.mass_kg * self.gravity / len(ROTORS)
         self.rotor_ids = [m.actuator(n).id for n in ROTORS]
         self.rotor_max_n = float(m.actuator_ctrlrange[self.rotor_ids[0], 1])
+        # the true model: the draw written into this plant's MjModel, once (uavctl/randomize.py lists the fields)
+        self.nominal_values: ModelValues | None = None
+        self.true_values: ModelValues | None = None
+        if physical is not None:
+            self._randomize(physical)
+        self._body_mass = float(m.body_mass[self.body_id])  # the true body mass, which a payload adds to
         com = m.body_ipos[self.body_id]
         self.rotor_pos_b = np.array([m.site_pos[m.actuator_trnid[i, 0]] - com for i in self.rotor_ids])
         self.rotor_gear = np.array([m.actuator_gear[i] for i in self.rotor_ids])
@@ -166,6 +179,19 @@ class Plant:
         self._ground_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == 0}
         self._last_vz = 0.0
         self.reset()
+
+    def _randomize(self, physical: PhysicalDraw) -> None:
+        m = self.model
+        if physical.motor_tau_s is not None:
+            dyn = int(m.actuator_dyntype[self.rotor_ids[0]])
+            if dyn not in (mujoco.mjtDyn.mjDYN_FILTER, mujoco.mjtDyn.mjDYN_FILTEREXACT):
+                raise ModelError(
+                    f"randomize.motor_tau: the rotors have no first-order motor lag to change (dyntype {dyn}; "
+                    "allowed: filter, filterexact)"
+                )
+        self.nominal_values = randomize.model_values(m, self.body_id, self.rotor_ids)
+        randomize.apply(m, self.body_id, self.rotor_ids, physical)
+        self.true_values = randomize.model_values(m, self.body_id, self.rotor_ids)
 
     # --- state setting -----------------------------------------------------------------------
     def reset(self, pos_w: np.ndarray | None = None, yaw_rad: float = 0.0, on_ground: bool = False) -> None:
@@ -233,7 +259,7 @@ class Plant:
 
     def set_payload(self, extra_mass_kg: float) -> None:
         """Add mass at the body's CoM (a payload the controllers are not told about)."""
-        self.model.body_mass[self.body_id] = self._nominal_body_mass + extra_mass_kg
+        self.model.body_mass[self.body_id] = self._body_mass + extra_mass_kg
 
     # --- truth ---------------------------------------------------------------------------------
     @property

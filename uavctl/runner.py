@@ -57,6 +57,8 @@ def result_dict(scn: Scenario, log: FlightLog, scenario_file: str | None) -> dic
         "metrics": finite_or_none(flight_metrics(log)),
         "provenance": {"scenario_sha256": scn.source_hash, "versions": package_versions()},
         "files": {"timeseries": "flight.npz", "recording": "flight.rrd"},
+        # the flight's drawn vehicle (uavctl/randomize.py), only when the scenario randomizes
+        **({"physical": log.physical} if log.physical is not None else {}),
     }
 
 

@@ -35,6 +35,7 @@ from uavctl.estimation.complementary import ComplementaryConfig
 from uavctl.estimation.horizontal import HorizontalConfig
 from uavctl.gnss.config import JammerConfig, SpooferConfig
 from uavctl.interference import InterferenceEvent
+from uavctl.randomize import RandomizeConfig
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
 from uavctl.safe_yaml import InputError, read_yaml
 from uavctl.sensors import SensorsConfig
@@ -212,6 +213,7 @@ class Scenario(Strict):
     setpoints: SetpointsConfig = Field(default_factory=SetpointsConfig)
     estimator: EstimatorConfig = Field(default_factory=EstimatorConfig)
     controller: ControllerConfig = Field(default_factory=ControllerConfig)
+    randomize: RandomizeConfig | None = None  # physical values drawn per flight (uavctl/randomize.py)
     source_hash: str = ""  # sha256 of the file and overrides it was loaded from (set by the loader)
 
     @field_validator("rates_hz")
@@ -236,6 +238,12 @@ class Scenario(Strict):
 # --- loading -------------------------------------------------------------------------------------
 
 _INDEX = re.compile(r"^(\w+)\[(\d+)\]$")
+TAGS = ("kind", "dist")  # the tag fields of the discriminated unions (interference kinds, distributions)
+
+
+def _is_tag(node: Any, part: Any) -> bool:
+    """Whether `part` of a pydantic loc is the tag of a discriminated union at `node`, not a key of the file."""
+    return isinstance(node, dict) and part not in node and any(node.get(t) == part for t in TAGS)
 
 
 def apply_override(data: dict, path: str, value: Any) -> None:
@@ -273,7 +281,7 @@ def _loc_path(loc: tuple, raw: Any) -> str:
             out += f"[{part}]"
             node = node[part] if isinstance(node, list) and part < len(node) else None
             continue
-        if isinstance(node, dict) and part not in node and node.get("kind") == part:
+        if _is_tag(node, part):
             continue  # the tag of a discriminated union, not a key of the file
         out += f".{part}" if out else str(part)
         node = node.get(part) if isinstance(node, dict) else None
@@ -289,7 +297,7 @@ def _allowed_keys(loc: tuple, raw: Any) -> list[str]:
             node = node[part] if isinstance(node, list) and part < len(node) else None
             annotation = next(iter(typing.get_args(annotation)), None)  # list[X] -> X
             continue
-        if isinstance(node, dict) and part not in node and node.get("kind") == part:
+        if _is_tag(node, part):
             continue
         model = _model_of(annotation, node)
         field = model.model_fields.get(part) if model else None
@@ -309,10 +317,10 @@ def _model_of(annotation: Any, node: Any) -> type[BaseModel] | None:
         found = _model_of(arg, node)
         if found is None:
             continue
-        kind_field = found.model_fields.get("kind")
-        if kind_field is not None and isinstance(node, dict):
-            allowed = getattr(kind_field.annotation, "__args__", ())
-            if node.get("kind") not in allowed:
+        tag = next((t for t in TAGS if t in found.model_fields), None)
+        if tag is not None and isinstance(node, dict):
+            allowed = getattr(found.model_fields[tag].annotation, "__args__", ())
+            if node.get(tag) not in allowed:
                 continue
         return found
     return None

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Annotated, Protocol
+from typing import TYPE_CHECKING, Annotated, Protocol
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -38,6 +38,9 @@ from uavctl.noise import (
     white_sigma,
 )
 from uavctl.rng import stream
+
+if TYPE_CHECKING:
+    from uavctl.randomize import PhysicalDraw
 
 G0 = 9.80665  # m/s², standard gravity (the unit "g" of IMU datasheets)
 Latency = Annotated[float, Field(ge=0.0, le=1.0)]
@@ -372,7 +375,15 @@ class _Imu(_Sensor):
     Row 0 of a block carries the last reading of the previous one: the value a stuck event repeats.
     """
 
-    def __init__(self, plant: PlantReadings, cfg: ImuConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+    def __init__(
+        self,
+        plant: PlantReadings,
+        cfg: ImuConfig,
+        rate_hz: int,
+        seed: int,
+        timing: Timing,
+        bias: Sequence[float] | None = None,
+    ) -> None:
         super().__init__(plant, timing)
         self._noise = BiasedWhite(
             stream(seed, "sensor.imu"),
@@ -381,6 +392,7 @@ class _Imu(_Sensor):
             turn_on_sigma=[cfg.accel_turn_on_bias_sigma] * 3 + [cfg.gyro_turn_on_bias_sigma] * 3,
             rw_step=[random_walk_step(cfg.accel_bias_random_walk, rate_hz)] * 3
             + [random_walk_step(cfg.gyro_bias_random_walk, rate_hz)] * 3,
+            bias_offset=bias,  # accel then gyro: a drawn constant bias on top of the turn-on bias
         )
         # quantization to the ADC LSB (an LSB of 0: not quantized)
         self._lsb = np.array([cfg.accel_lsb] * 3 + [cfg.gyro_lsb] * 3)
@@ -471,8 +483,11 @@ class _Baro(_Sensor):
     altitude, which at t = 0 (drift 0) reads the start height.
     """
 
-    def __init__(self, plant: PlantReadings, cfg: BaroConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+    def __init__(
+        self, plant: PlantReadings, cfg: BaroConfig, rate_hz: int, seed: int, timing: Timing, bias_m: float = 0.0
+    ) -> None:
         super().__init__(plant, timing)
+        self._bias_m = bias_m  # a drawn constant height bias (uavctl.randomize), m
         self._site = cfg.site_altitude_m
         self._sigma = cfg.noise_pa
         self._ramp = cfg.drift_ramp_pa_s
@@ -483,7 +498,7 @@ class _Baro(_Sensor):
     def _height(self, z: float, w: float, t: float) -> float:
         """The height read at time t for true height z and white pressure noise w (Pa); advances the drift."""
         drift = self._drift.next()[0] + self._ramp * t
-        return _baro_height(z, w, drift, self._site, self._lsb)
+        return _baro_height(z, w, drift, self._site, self._lsb) + self._bias_m
 
     def _clean(self, k: int) -> BaroSample:
         t = k * self._dt
@@ -654,6 +669,7 @@ class SensorSuite:
         seed: int,
         jammers: Sequence[JammerConfig] = (),
         spoofers: Sequence[SpooferConfig] = (),
+        physical: PhysicalDraw | None = None,
     ) -> None:
         hz = int(plant.physics_hz)
         if rates.physics != hz:
@@ -669,9 +685,12 @@ class SensorSuite:
             return Timing(rates.period_ticks(rate_name), latency, itf[name], dt)
 
         c = config
-        self._imu = _Imu(plant, c.imu, rates.imu, seed, timing("imu", "imu", c.imu.latency_s))
+        p = physical  # drawn constant biases, when the scenario randomizes (uavctl/randomize.py)
+        imu_bias = None if p is None else p.accel_bias_mps2 + p.gyro_bias_rads
+        self._imu = _Imu(plant, c.imu, rates.imu, seed, timing("imu", "imu", c.imu.latency_s), imu_bias)
         self._mag = _Mag(plant, c.mag, rates.mag, seed, timing("mag", "mag", c.mag.latency_s))
-        self._baro = _Baro(plant, c.baro, rates.baro, seed, timing("baro", "baro", c.baro.latency_s))
+        baro_bias = 0.0 if p is None else p.baro_bias_m
+        self._baro = _Baro(plant, c.baro, rates.baro, seed, timing("baro", "baro", c.baro.latency_s), baro_bias)
         self._rtk = _Rtk(
             plant, c.rtk, rates.gnss, seed, timing("rtk", "gnss", c.rtk.latency_s), jammers, spoofers
         )

@@ -1,0 +1,42 @@
+"""The randomized fleet's numbers in README.md and docs/randomization.md are what tools/randomize_numbers.py
+renders from the committed docs/randomization.json, and that file holds the runs the sweep gives now."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+import randomize_numbers
+
+
+def _data() -> dict:
+    if not randomize_numbers.DATA.is_file():
+        pytest.fail("docs/randomization.json is missing: run python tools/randomize_numbers.py --write")
+    return json.loads(randomize_numbers.DATA.read_text(encoding="utf-8"))
+
+
+@pytest.mark.parametrize(("doc", "failures"), [(randomize_numbers.README, False), (randomize_numbers.DOC, True)],
+                         ids=["README.md", "randomization.md"])
+def test_the_block_matches_the_committed_rows(doc: Path, failures: bool) -> None:
+    text = doc.read_text(encoding="utf-8")
+    assert randomize_numbers.read_block(text) == randomize_numbers.render(_data(), failures), (
+        f"{doc.name}'s randomized-fleet block is stale: run python tools/randomize_numbers.py"
+    )
+
+
+def test_the_rows_are_the_sweeps_runs() -> None:
+    rows = _data()["rows"]
+    assert [r["run_id"] for r in rows] == randomize_numbers.run_ids(), (
+        "scenarios/sweeps/randomized_fleet.yaml changed: run python tools/randomize_numbers.py --write"
+    )
+    assert all(r["physical"] is not None for r in rows)  # every flight was randomized
+
+
+def test_replace_block_swaps_only_the_marked_part() -> None:
+    text = "a\n<!-- randomize-numbers:start -->\nold\n<!-- randomize-numbers:end -->\nb\n"
+    out = randomize_numbers.replace_block(text, "new", Path("x.md"))
+    assert out == "a\n<!-- randomize-numbers:start -->\nnew\n<!-- randomize-numbers:end -->\nb\n"
