@@ -40,3 +40,16 @@ def test_replace_block_swaps_only_the_marked_part() -> None:
     text = "a\n<!-- randomize-numbers:start -->\nold\n<!-- randomize-numbers:end -->\nb\n"
     out = randomize_numbers.replace_block(text, "new", Path("x.md"))
     assert out == "a\n<!-- randomize-numbers:start -->\nnew\n<!-- randomize-numbers:end -->\nb\n"
+
+
+@pytest.mark.slow
+def test_two_rows_fly_again_to_the_same_numbers() -> None:
+    # the committed rows are today's code's: re-fly a survivor and, if any, a lost flight
+    from uavctl.batch import expand_sweep
+
+    rows = {r["run_id"]: r for r in _data()["rows"]}
+    runs = {r.run_id: r for r in expand_sweep(randomize_numbers.SWEEP, recording=False)}
+    picks = [next(i for i, r in rows.items() if r["outcome"] == "ok")]
+    picks += [i for i, r in rows.items() if r["outcome"] != "ok"][:1]
+    for run_id in picks:
+        assert randomize_numbers._fly(runs[run_id]) == rows[run_id]
