@@ -169,3 +169,24 @@ def test_cli_lockstep_options_are_checked(tmp_path, capsys):
     assert cli_main(["batch", str(scn), "--out", str(tmp_path / "o"), "--lockstep", "0"]) == 2
     assert "--lockstep 0" in capsys.readouterr().err
     assert cli_main(["batch", str(scn), "--out", str(tmp_path / "o"), "--lockstep-threads", "0"]) == 2
+
+
+def test_a_sweep_with_randomized_mass_and_motor_lag_matches_the_flights_flown_alone():
+    """Each flight's drawn mass and motor lags live in its own MjModel, which the batch steps it on."""
+    from uavctl.scenario import load_scenario
+
+    root = Path(__file__).resolve().parent.parent
+    scn = load_scenario(root / "scenarios" / "randomized_hover.yaml", {
+        "duration_s": 2.5, "randomize": {"mass": {"dist": "normal", "sd_frac": 0.1},
+                                         "motor_tau": {"dist": "uniform", "low_s": 0.02, "high_s": 0.06}}})
+    seeds = [1, 2, 3, 4, 5]
+    specs = [FlightSpec(scn, c, None, s) for s in seeds for c in ("pid", "adrc")]
+    flights = [LockstepFlight(s.scenario, s.controller, s.estimator, s.seed) for s in specs]
+    masses = {f.plant.true_values.mass_kg for f in flights}
+    lags = {f.plant.true_values.motor_tau_s for f in flights}
+    assert len(masses) == len(lags) == len(seeds)  # one vehicle per seed
+    done: dict[int, tuple] = {}
+    LockstepGroup(flights).run(lambda i, log, exc: done.__setitem__(i, (log, exc)))
+    for i, s in enumerate(specs):
+        assert done[i][1] is None
+        _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
