@@ -186,7 +186,9 @@ class Flight:
             bus.z_sp = float(start[2])
         collective = plant.hover_thrust_n * 4 if not v.start_on_ground else 0.0
         self.height = height = HeightControl(bus, self.height_ctrl, collective)
-        self.attitude = attitude = AttitudeControl(bus, self.attitude_ctrl, self.mixer, plant.apply)
+        self.attitude = attitude = AttitudeControl(
+            bus, self.attitude_ctrl, self.mixer, plant.apply, max(1, scn.rates_hz.attitude // scn.rates_hz.imu)
+        )
         self.logger = Logger(
             log,
             plant,

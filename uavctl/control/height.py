@@ -19,9 +19,15 @@ import math
 import numpy as np
 
 from uavctl.control.gains import HeightGains
-from uavctl.control.pid import INTEGRAL, Pid, pid_step
+from uavctl.control.pid import D_STATE, DT, HAS_LAST, I_LIMIT, INTEGRAL, KP, Pid, pid_step
 from uavctl.jit import kernel
 from uavctl.messages import AltitudeEstimate
+
+# ArduPilot AC_PosControl's POSCONTROL_VIBE_COMP_P_GAIN and _I_GAIN: without a measured az the speed loop's
+# command reaches the thrust at a quarter of its gain (the speed estimate then comes from the height sources
+# alone and lags; at full gain the loop rings between the thrust limits).
+_VIBE_P = 0.25
+_VIBE_I = 0.125
 
 
 @kernel
@@ -36,16 +42,31 @@ def _cascade(
     roll: float,
     pitch: float,
     saturated: int,
+    az_valid: bool,
 ) -> tuple[float, int]:
     """The three loops and the thrust; returns (thrust, saturated: +1 / −1 at the upper / lower limit).
 
     limits = [m, g, az_min, az_max, cos_min, thrust_min, thrust_max]; `min`/`max` are written out as
-    Python's builtins evaluate them (max(a, b) is b only if b > a).
+    Python's builtins evaluate them (max(a, b) is b only if b > a). `az_valid` False: the acceleration loop
+    is bypassed (`HeightController.update`).
     """
     mass, g, az_min, az_max, cos_min, thrust_min, thrust_max = limits
     vz_sp = pid_step(params[0], state[0], z_sp, z, 0)
     az_sp = pid_step(params[1], state[1], vz_sp, vz, saturated)
-    a_cmd = az_sp + pid_step(params[2], state[2], az_sp, az, saturated)
+    if az_valid:
+        a_cmd = az_sp + pid_step(params[2], state[2], az_sp, az, saturated)
+    else:
+        # ArduPilot's get_throttle_with_vibration_override: a_cmd = P_vibe·az_sp + I, where the acceleration
+        # loop's integral I (the hover-thrust correction) now integrates the speed error,
+        # I += Δt·I_vibe·kp_vel·(vz_sp − vz), unless the thrust is at a limit that way; the derivative restarts
+        # on the next valid az.
+        acc, e = params[2], vz_sp - vz
+        if not ((e > 0.0 and saturated > 0) or (e < 0.0 and saturated < 0)):
+            lim = acc[I_LIMIT]
+            i = state[2, INTEGRAL] + acc[DT] * _VIBE_I * params[1, KP] * e
+            state[2, INTEGRAL] = lim if i > lim else (-lim if i < -lim else i)
+        a_cmd = _VIBE_P * az_sp + state[2, INTEGRAL]
+        state[2, D_STATE], state[2, HAS_LAST] = 0.0, 0.0
     a_cmd = az_min if az_min > a_cmd else a_cmd
     a_cmd = az_max if az_max < a_cmd else a_cmd
     tilt = math.cos(roll) * math.cos(pitch)
@@ -94,7 +115,13 @@ class HeightController:
         self.saturated = 0
 
     def update(self, z_sp_m: float, est: AltitudeEstimate, roll_rad: float, pitch_rad: float) -> float:
-        """Height setpoint (m), altitude estimate and estimated roll, pitch (rad) -> collective (N)."""
+        """Height setpoint (m), altitude estimate and estimated roll, pitch (rad) -> collective (N).
+
+        While the estimate says its vertical acceleration is not measured (`health["accel"]` False: the EKF
+        isolated the accelerometer, or the IMU gave no data), the acceleration loop is bypassed and the
+        vertical-speed loop's output is the commanded acceleration, as ArduPilot's AC_PosControl does in its
+        vibration-compensation mode: feeding back a frozen or wrong az would wind its integral to a limit.
+        """
         thrust, self.saturated = _cascade(
             self.params,
             self.state,
@@ -106,5 +133,6 @@ class HeightController:
             roll_rad,
             pitch_rad,
             self.saturated,
+            est.health.get("accel", True),
         )
         return thrust

@@ -639,6 +639,8 @@ class AltitudeEkf:
         self._last_unbiased = -math.inf  # s, when an unbiased reference was last fused
         self._bad_accel_until = -math.inf
         self._bad_accel = False
+        self._accel_stuck = False  # the IMU stage found the accelerometer frozen (`set_accel_stuck`)
+        self._accel_missing = False  # the last step had no accelerometer data (frozen, or an IMU gap)
         self._check.reset(z0)
         self.fdi.reset(z0)
         self._imu_acc = 0.0  # m/s^2, bias-corrected vertical acceleration driving the FDI's IMU-only height
@@ -660,6 +662,11 @@ class AltitudeEkf:
         log.ekf_nis = np.array(self._nis, dtype=float).reshape(-1, 3)
         log.health_events = [HealthEvent(e.t_s, e.sensor, e.state, e.reason) for e in self.events]
 
+    def set_accel_stuck(self, stuck: bool) -> None:
+        """The IMU stage found the accelerometer frozen (or live again): it names the reason of the
+        steps without accelerometer data (`attitude.AccelFreeze`)."""
+        self._accel_stuck = stuck
+
     @property
     def sensor_states(self) -> tuple[int, ...]:
         """Each sensor's state code in `sensor_names` order (fdi.HEALTHY, SUSPECT, ISOLATED); the same
@@ -672,7 +679,12 @@ class AltitudeEkf:
         codes, reasons = [], []
         for name in self.sensor_names:
             if name == "accel":
-                code, reason = (ISOLATED, "accel check") if self._bad_accel else (HEALTHY, "")
+                if self._accel_missing:
+                    code, reason = ISOLATED, "stuck" if self._accel_stuck else "no data"
+                elif self._bad_accel:
+                    code, reason = ISOLATED, "accel check"
+                else:
+                    code, reason = HEALTHY, ""
             else:
                 fs, gs = self.fdi.states[name], self._health[name]
                 if fs.code == ISOLATED:
@@ -758,6 +770,9 @@ class AltitudeEkf:
             else:
                 self._align_until = None
         has_accel = accel_up_mps2 is not None
+        missing = not has_accel and predict
+        if missing != self._accel_missing:
+            self._accel_missing, self._health_now = missing, None
         dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = _step(
             kf.x,
             kf.P,
@@ -800,7 +815,7 @@ class AltitudeEkf:
             latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
         p = kf.P
         if fdi.consistency.snapshot_due(t_s):
-            fdi.after_step(t_s, kf.x.item(VZ), p.item(VZ, VZ), p.item(B3, B3), self._bad_accel)
+            fdi.after_step(t_s, kf.x.item(VZ), p.item(VZ, VZ), p.item(B3, B3), self._bad_accel or self._accel_missing)
         if fdi.changed:
             fdi.changed, self._health_now = False, None
         health = self._health_now or self._healthy()
@@ -825,7 +840,7 @@ class AltitudeEkf:
             "rtk": hs["rtk"].healthy and not fdi.isolated("rtk"),
             "baro": hs["baro"].healthy and not fdi.isolated("baro"),
             "gnss": hs["gnss"].healthy and not fdi.isolated("gnss"),
-            "accel": not self._bad_accel,
+            "accel": not self._bad_accel and not self._accel_missing,
         }
         self._update_states(self._t if self._t is not None else 0.0)
         return health

@@ -53,6 +53,12 @@ class AhrsConfig(Strict):
     """m/s^2, gravity (MuJoCo's opt.gravity); (0, 30]."""
     dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.002
     """s, step assumed for the first sample (500 Hz IMU); later steps come from the timestamps."""
+    max_dt_s: Annotated[float, Field(gt=0.0, le=1.0)] = 0.02
+    """s, longest step integrated (PX4 attitude_estimator_q clamps dt to 0.02 s): after an IMU gap the first
+    sample's rate is not integrated over the whole gap, which would turn one reading into a tilt jump; (0, 1]."""
+    accel_freeze_samples: Annotated[int, Field(ge=2, le=10000)] = 10
+    """Consecutive bit-identical accelerometer samples (all three axes) that make it frozen (`AccelFreeze`);
+    [2, 10000]."""
 
 
 # Slots of the AHRS state array (float64, updated in place by the kernels).
@@ -78,7 +84,9 @@ _S_DT0 = 32
 _S_HEADING = 33  # rad, heading of the world field's horizontal part
 _S_ALIGN_N = 34  # samples averaged for the alignment
 _S_TWO = 35  # 2.0, the exponent of the squares below (see _mahony_step)
-_N_S = 36
+_S_ACC_OK = 36  # 1.0 while the accelerometer may correct the tilt (0.0: frozen, gyro only)
+_S_DT_MAX = 37  # s, longest step integrated
+_N_S = 38
 
 # Slots of an output array: the estimate of one sample.
 _O_Q = 0  # 0..3: quaternion w, x, y, z
@@ -125,7 +133,7 @@ def _gravity_check(s: np.ndarray, ax: float, ay: float, az: float) -> tuple[bool
     cx, cy, cz = s[_S_MOTION], s[_S_MOTION + 1], s[_S_MOTION + 2]
     cz += g  # expected specific force in the world: a_w + g·ẑ
     ref_norm = math.sqrt(cx * cx + cy * cy + cz * cz)
-    seen = norm > 0.0 and abs(norm - ref_norm) <= s[_S_NORM_TOL] * g
+    seen = s[_S_ACC_OK] != 0.0 and norm > 0.0 and abs(norm - ref_norm) <= s[_S_NORM_TOL] * g
     return seen, norm, cx, cy, cz, ref_norm
 
 
@@ -162,6 +170,7 @@ def _mahony_step(s: np.ndarray, o: np.ndarray, t_s: float, accel_b: np.ndarray, 
     ax, ay, az = accel_b[0], accel_b[1], accel_b[2]
     gx, gy, gz = gyro_b[0], gyro_b[1], gyro_b[2]
     dt = s[_S_DT0] if s[_S_HAS_T] == 0.0 else t_s - s[_S_T]
+    dt = s[_S_DT_MAX] if dt > s[_S_DT_MAX] else dt
     s[_S_T] = t_s
     s[_S_HAS_T] = 1.0
     seen, norm, cx, cy, cz, ref_norm = _gravity_check(s, ax, ay, az)
@@ -279,6 +288,8 @@ class Ahrs:
             (_S_HEADING, self._mag_heading_w),
             (_S_ALIGN_N, cfg.align_samples),
             (_S_TWO, 2.0),
+            (_S_ACC_OK, 1.0),
+            (_S_DT_MAX, cfg.max_dt_s),
         ):
             s[slot] = value
         self._aligned = initial_quat_wb is not None
@@ -348,8 +359,14 @@ class Ahrs:
         self._aligned = True
         return True
 
-    def update(self, imu: ImuSample, mag: MagSample | None = None) -> AttitudeEstimate:
-        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new)."""
+    def update(self, imu: ImuSample, mag: MagSample | None = None, accel_valid: bool = True) -> AttitudeEstimate:
+        """One Mahony step with this IMU sample (and the magnetometer sample, if one is new).
+
+        `accel_valid` False (a frozen accelerometer, `AccelFreeze`): the gyro alone propagates the attitude
+        and the gyro bias is not learnt from the accelerometer (PX4/ArduPilot stop the tilt correction from
+        an accelerometer that fails its checks); its reading still gives accel_up, which the caller drops.
+        """
+        self._s[_S_ACC_OK] = 1.0 if accel_valid else 0.0
         o = self._out = _empty(_N_O)
         if not self._aligned and not self._alignment(imu, mag, o):
             return _message(imu.t_s, o, o.item(_O_ACC_W + 2), "ahrs")
@@ -360,6 +377,30 @@ class Ahrs:
             s[_S_MAG_T] = mag.t_s
         up = _mahony_step(self._s, o, imu.t_s, imu.accel_b, imu.gyro_b)
         return _message(imu.t_s, o, up, "ahrs")
+
+
+class AccelFreeze:
+    """A frozen accelerometer: `samples` consecutive readings bit-identical on all three axes.
+
+    PX4's DataValidator flags a sensor stale after 100 equal values; ours is faster because the error is
+    large at once (the height loop feeds the vertical acceleration back). A live accelerometer does not repeat
+    itself: its white noise, 4e-3 m/s²/√Hz × √500 Hz ≈ 0.09 m/s² per sample (ImuConfig), is some 19 LSB
+    of 1/2048 g, so the difference of two samples is 0 with p ≈ 1/(√2·19·√(2π)) ≈ 0.015 on one axis and
+    3e-6 on all three; 10 in a row do not happen by chance. (An accelerometer quieter than its LSB would
+    need a larger count.)
+    """
+
+    def __init__(self, samples: int) -> None:
+        self._samples = samples
+        self._last: tuple[float, float, float] | None = None
+        self._repeats = 0  # consecutive samples equal to the one before
+
+    def update(self, accel_b: np.ndarray) -> bool:
+        """Take one sample; True while the accelerometer is frozen."""
+        a = (accel_b.item(0), accel_b.item(1), accel_b.item(2))
+        self._repeats = self._repeats + 1 if a == self._last else 0
+        self._last = a
+        return self._repeats + 1 >= self._samples
 
 
 def make_ahrs(config: AhrsConfig, magnetic_field_w: Sequence[float]) -> Ahrs:

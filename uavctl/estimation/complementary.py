@@ -19,7 +19,9 @@ from uavctl.estimation.heights import SOURCE_PRIORITY, ReferenceConfig, Referenc
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 from uavctl.registry import settings
 
-_ALL_HEALTHY = dict.fromkeys(SOURCE_PRIORITY, True)
+# "accel" False: the step had no accelerometer data (an IMU gap, a frozen accelerometer), az is not measured
+_ALL_HEALTHY = {**dict.fromkeys(SOURCE_PRIORITY, True), "accel": True}
+_NO_ACCEL = {**_ALL_HEALTHY, "accel": False}
 
 
 class ComplementaryConfig(Strict):
@@ -105,7 +107,8 @@ class ComplementaryFilter:
         pos_corr += e * self._k1 * dt
         self._acc_corr, self._vel, self._pos_corr, self._pos_base = acc_corr, vel, pos_corr, pos_base
         self._est = AltitudeEstimate(
-            t_s, pos_base + pos_corr, vel, acc + acc_corr, math.nan, math.nan, source, dict(_ALL_HEALTHY)
+            t_s, pos_base + pos_corr, vel, acc + acc_corr, math.nan, math.nan, source,
+            dict(_ALL_HEALTHY if accel_up_mps2 is not None else _NO_ACCEL),
         )
         return self._est
 

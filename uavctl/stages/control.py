@@ -52,12 +52,28 @@ class HeightControl:
 
 
 class AttitudeControl:
-    """The attitude controller and the mixer at the attitude rate: bus.torque, bus.thrusts -> the plant."""
+    """The attitude controller and the mixer at the attitude rate: bus.torque, bus.thrusts -> the plant.
+
+    IMU gap: when no new attitude estimate has come for more than `imu_period_steps` steps (one IMU period),
+    the controller is not run and the torque is zero until one comes. Run on a frozen attitude and rates, a
+    PID's terms stay constant and keep the rotors pushing, and an observer (ADRC's ESO) sees its input act
+    without effect and winds its disturbance estimate up; zero torque leaves the vehicle's rotation as it
+    was, and the controller's states (integrals, ESO) as they were (PX4 runs its rate controller on each new
+    gyro sample only; we hold a neutral torque rather than its last one, which a noisy rate loop makes random).
+    """
 
     def __init__(
-        self, bus: Bus, controller: AttitudeController, mixer: Mixer, apply: Callable[[np.ndarray], None]
+        self,
+        bus: Bus,
+        controller: AttitudeController,
+        mixer: Mixer,
+        apply: Callable[[np.ndarray], None],
+        imu_period_steps: int = 1,
     ) -> None:
         self.bus = bus
+        self._imu_period_steps = imu_period_steps
+        self._att = None  # the attitude estimate of the last step
+        self._stale = 0  # consecutive steps without a new one
         self._mix, self._mix_with_applied = mixer.mix, mixer.mix_with_applied
         self._apply = apply
         self.set_controller(controller)
@@ -72,7 +88,17 @@ class AttitudeControl:
 
     def step(self) -> None:
         bus = self.bus
-        torque = bus.torque = self._update(bus.sp_euler, bus.att)
+        att = bus.att
+        if att is self._att:
+            self._stale += 1
+            if self._stale > self._imu_period_steps:  # an IMU gap: hold (class docstring)
+                bus.torque = np.zeros(3)
+                bus.thrusts = self._mix(bus.collective, bus.torque)
+                self._apply(bus.thrusts)
+                return
+        else:
+            self._att, self._stale = att, 0
+        torque = bus.torque = self._update(bus.sp_euler, att)
         feedback = self._feedback
         if feedback is not None:  # observer-based controllers are told the torque after saturation
             bus.thrusts, applied = self._mix_with_applied(bus.collective, torque)

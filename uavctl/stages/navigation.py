@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 
 from uavctl.estimation import AltitudeEstimator, heights
-from uavctl.estimation.attitude import Ahrs, TruthAttitude
+from uavctl.estimation.attitude import AccelFreeze, Ahrs, TruthAttitude
 from uavctl.estimation.horizontal import HorizontalEstimator
 from uavctl.flightlog import COL, HEIGHT_PREFIX, HEIGHT_SOURCES, Columns
 from uavctl.gnss.receiver import FIX_NAMES
@@ -109,6 +109,9 @@ class Navigation:
         self.bus = bus
         self._ahrs = ahrs
         self._ahrs_update = ahrs.update if ahrs is not None else None
+        # a frozen accelerometer: the AHRS runs on the gyro, the estimators get no acceleration
+        self._freeze = AccelFreeze(ahrs.config.accel_freeze_samples) if ahrs is not None else None
+        self._accel_frozen = False
         self._truth_attitude = truth_attitude
         self._accel_xy_w = (ahrs if ahrs is not None else truth_attitude).accel_xy_w
         self._plant = plant  # read only in the labelled truth modes
@@ -147,7 +150,14 @@ class Navigation:
             if meas.imu is None:
                 att = None
             else:
-                att = self.bus.att = update(meas.imu, meas.mag)
+                frozen = self._freeze.update(meas.imu.accel_b)
+                if frozen != self._accel_frozen:
+                    self._accel_frozen = frozen
+                    if self._ekf is not None:
+                        self._ekf.set_accel_stuck(frozen)
+                att = self.bus.att = update(meas.imu, meas.mag, not frozen)
+                if frozen:  # its accelerations are not accumulated: the estimators see no IMU data
+                    att = None
         elif k % self._imu_period == 0:
             att = self.bus.att = self._truth_attitude.estimate(self._plant.truth())
         else:
