@@ -54,6 +54,13 @@ def _fly_all(specs, **kw) -> dict[int, tuple]:
     return out
 
 
+def _fly_group(specs, **kw) -> tuple[dict[int, tuple], LockstepGroup]:
+    group = LockstepGroup([LockstepFlight(s.scenario, s.controller, s.estimator, s.seed) for s in specs], **kw)
+    out: dict[int, tuple] = {}
+    group.run(lambda i, log, exc: out.__setitem__(i, (log, exc)))
+    return out, group
+
+
 def test_a_mixed_group_matches_each_flight_flown_alone():
     base, faults, tilt, impact = _scenarios()
     specs = [FlightSpec(base, "pid", None, 4), FlightSpec(base, "adrc", None, 5), FlightSpec(tilt, "adrc", None, 6),
@@ -69,6 +76,23 @@ def test_a_mixed_group_matches_each_flight_flown_alone():
     assert outcomes[2] == "crashed" and "tilt" in done[2][0].outcome_cause  # mid-group: the others fly on
     assert outcomes[4] == "crashed" and "hit the ground" in done[4][0].outcome_cause
     assert outcomes.count("ok") == 5
+
+
+def test_the_kernel_flies_the_imu_rate_ticks_and_python_the_rest():
+    """Most flying IMU-rate ticks go through the fast kernel; a truth-attitude flight goes through Python
+    (as IMU fault windows and plug-ins do: the tests above), and every log is still the solo one."""
+    quiet = scenario_from_dict({**SHORT, "name": "lockstep_quiet", "interference": []})
+    specs = [FlightSpec(quiet, c, None, 3) for c in ("pid", "adrc", "ladrc")]
+    done, group = _fly_group(specs)
+    for i, s in enumerate(specs):
+        _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
+    flying_ticks = (2400 - 1000) // 2 * 4 // 5  # 500 Hz ticks after the hold, without the 100 Hz ones
+    assert group.fast.kernel_visits >= 0.9 * 3 * flying_ticks
+    truth, slow_group = _fly_group([FlightSpec(quiet, "pid", "truth", 3)])
+    assert slow_group.fast.kernel_visits == 0
+    _same(truth[0][0], fly(quiet, "pid", "truth", 3))
+    _, no_fast = _fly_group(specs[:1], fast=False)
+    assert no_fast.fast is None
 
 
 def test_per_flight_model_values_are_carried_into_the_batch():

@@ -285,6 +285,11 @@ class Disturbances:
         # the loop must visit every wind update and every push/payload boundary (gusts act at wind updates)
         self.tick_divisor = math.gcd(self._wind_period, *self._boundaries)
 
+    @property
+    def next_k(self) -> float:
+        """The first tick at which `apply` has anything to do (a lockstep group skips it before)."""
+        return min(self._next_wind, self._next_change)
+
     def apply(self, plant: DisturbedPlant, k: int) -> None:
         """Set the plant's wind, push and payload as scheduled for tick k."""
         if k >= self._next_wind:

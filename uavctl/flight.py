@@ -129,6 +129,7 @@ class Flight:
         )
         self.log: FlightLog | None = None  # set by begin()
         self.k = 0  # the next physics tick to fly
+        self.next_guide = 0  # the next tick at which guidance has work (a lockstep group reads it)
         self.done = False
 
     # --- stepping --------------------------------------------------------------------------------
@@ -263,7 +264,7 @@ class Flight:
             if k % p_est == 0:
                 estimate(t)
             if k >= next_guide:  # guidance says when it next has work (most ticks it has none)
-                next_guide = guide(k, t, flying)
+                next_guide = self.next_guide = guide(k, t, flying)
             if flying:
                 if k % p_hgt == 0:
                     height()

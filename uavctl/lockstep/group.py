@@ -15,6 +15,7 @@ import numpy as np
 
 from uavctl.flight import Flight
 from uavctl.flightlog import FlightLog
+from uavctl.lockstep.fast import FastPath
 from uavctl.lockstep.physics import BatchPhysics, RowPlant
 from uavctl.registry import PluginError
 from uavctl.scenario import Scenario
@@ -48,7 +49,7 @@ def schedule_key(flight: Flight) -> tuple:
 class LockstepGroup:
     """Flights with one `schedule_key`, stepped together; `run(on_done)` flies them all."""
 
-    def __init__(self, flights: Sequence[LockstepFlight], nthread: int = 1) -> None:
+    def __init__(self, flights: Sequence[LockstepFlight], nthread: int = 1, fast: bool = True) -> None:
         keys = {schedule_key(f) for f in flights}
         if len(keys) != 1:
             raise ValueError("a lockstep group's flights must share the model file and the schedule")
@@ -56,6 +57,8 @@ class LockstepGroup:
         self.physics = BatchPhysics([f.plant for f in flights], nthread)
         for f in self.flights:
             f.sensors.rebind_truth()
+        self._fast = fast  # the kernel path for the IMU-rate ticks (uavctl.lockstep.fast)
+        self.fast: FastPath | None = None  # set by run()
 
     def run(self, on_done: DoneFn) -> None:
         """Fly every flight to its end; each is handed to `on_done` as soon as it is over."""
@@ -73,15 +76,26 @@ class LockstepGroup:
                 continue
             visits.append(f.visit)
             active.append(i)
+        fast = self.fast = FastPath(flights, physics.ctrl, physics.sensordata) if self._fast and active else None
+        if fast is not None:
+            for i in active:
+                fast.export(i)
         ids = self._ids(active)
+        every = np.array(active, dtype=np.int64)
+        dt = s.dt_s
         k = 0
         while active:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
-            for i in active:
+            row = fast.candidate(k, k >= hold, end) if fast is not None else -1
+            for i in (fast.tick(k, k * dt, row, every).tolist() if row >= 0 else active):
                 try:
+                    if fast is not None:
+                        fast.sync(i)
                     if visits[i](k):
                         ended.append(i)
+                    elif fast is not None:
+                        fast.export(i)
                 except PluginError as exc:  # as the solo loop: a failing plug-in is the run's outcome
                     flights[i].plugin_failed(exc, k)
                     ended.append(i)
@@ -96,6 +110,7 @@ class LockstepGroup:
                 if not active:
                     break
                 ids = self._ids(active)
+                every = np.array(active, dtype=np.int64)
             step = base if k + base <= end else end - k
             physics.step(ids, step)
             k += step

@@ -1,0 +1,289 @@
+"""The fast ticks of a lockstep group: the ticks where only the 500 Hz stages have work, for all vehicles in
+one kernel call.
+
+At most visited ticks a flying vehicle only samples its IMU, steps its AHRS and runs its attitude controller
+and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do). There
+`fast_tick` does, for every vehicle that qualifies, what `Flight.visit` would: the same kernels
+(`sensors._imu_clean`, `attitude._mahony_step`, the controllers' and the mixer's) on the same state arrays,
+in the same order, with the accelerometer-freeze check and the estimator sums of `Navigation.sense` written
+out; so the result is bit-identical by construction, and `tests/test_lockstep.py` checks it. A vehicle that
+does not qualify at a tick (an interference window on the IMU, a frozen accelerometer, a new noise or
+output block to draw, a plug-in, a truth-attitude flight) is visited in Python as a solo flight is.
+
+The Python objects keep their state: `export(i)` copies what the kernel needs from them after each Python
+visit, and `sync(i)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's counters,
+the noise rows consumed) before the next one. Those are the stages' private fields: a change in
+`Navigation.sense`, `AttitudeControl.step`, `Ahrs.update` or the IMU's sampling must be mirrored here
+(the bit-identity tests fail otherwise).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from uavctl.control.adrc import AdrcAttitude, LinearAdrcAttitude, U, _adrc_attitude, _ladrc_attitude
+from uavctl.control.attitude import PidAttitude, _cascade
+from uavctl.control.mixer import _mix, _mix_with_applied
+from uavctl.estimation.attitude import _N_O, _O_ACC_W, _O_EULER, _O_OMEGA, _S_ACC_OK, Ahrs, _mahony_step, _message
+from uavctl.flight import Flight
+from uavctl.jit import kernel
+from uavctl.noise import BLOCK
+from uavctl.sensors import _IMU_ROWS, _imu_clean
+
+PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the vehicle is always visited in Python)
+_KINDS = {PidAttitude: PID, AdrcAttitude: ADRC, LinearAdrcAttitude: LADRC}
+_NO_TICK = np.iinfo(np.int64).max  # "never" for the tick arrays (math.inf in the Python objects)
+
+
+def noise_row(c: int) -> int:
+    """The row of IMU sample c (0-based) in its noise block (uavctl.noise: blocks of 16, 32, ..., BLOCK)."""
+    n = 16
+    while c >= n:
+        c -= n
+        n = min(2 * n, BLOCK)
+    return c
+
+
+def _tick(x: float) -> int:
+    return _NO_TICK if x == float("inf") else int(x)
+
+
+@kernel
+def fast_tick(
+    k: int, t: float, row: int, ids: np.ndarray, left: np.ndarray,
+    ticks: np.ndarray, ints: np.ndarray, floats: np.ndarray, last_acc: np.ndarray,
+    sp: np.ndarray, torque: np.ndarray, thrusts: np.ndarray, est: np.ndarray, ctrl: np.ndarray, sd: np.ndarray,
+    lsb: np.ndarray, totals, outs, ahrs, ca, cb, cc, mix_k, t_max: np.ndarray, applied: np.ndarray,
+) -> int:
+    """Tick k (time t, IMU noise row `row`) of the vehicles `ids`; those that cannot take it here go to
+    `left` (their count is returned), to be visited in Python.
+
+    ticks[i]: next IMU sample, slow sensors' next tick, guidance's, disturbances', IMU interference window
+    [lo, hi); ints[i]: IMU output row j, blocked (1: Python only), kind, accel repeats, freeze count, has a
+    last accel, froze now, pending (fast ticks since the last export), IMU period, sensordata address,
+    estimator count; floats[i]: collective, estimator sums up, x, y, the estimate's time.
+    """
+    n_left = 0
+    for i in ids:
+        tk = ticks[i]
+        it = ints[i]
+        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or k >= tk[3] or (tk[4] <= k < tk[5])
+                or it[0] > _IMU_ROWS):
+            left[n_left] = i
+            n_left += 1
+            continue
+        # sensing: the IMU's clean reading into row j of its output block (sensors._Imu._clean)
+        j = it[0]
+        out = outs[i]
+        a = it[9]
+        _imu_clean(totals[i], row, lsb[i], out, j, sd[i, a : a + 6])
+        it[0] = j + 1
+        tk[0] = k + it[8]
+        # navigation: the accelerometer-freeze check (attitude.AccelFreeze), the AHRS, the estimator sums
+        a0, a1, a2 = out[j, 0], out[j, 1], out[j, 2]
+        la = last_acc[i]
+        if it[5] != 0 and a0 == la[0] and a1 == la[1] and a2 == la[2]:
+            it[3] += 1
+        else:
+            it[3] = 0
+        la[0], la[1], la[2] = a0, a1, a2
+        it[5] = 1
+        frozen = it[3] + 1 >= it[4]
+        s = ahrs[i]
+        s[_S_ACC_OK] = 0.0 if frozen else 1.0
+        o = est[i]
+        up = _mahony_step(s, o, t, out[j, 0:3], out[j, 3:6])
+        fl = floats[i]
+        fl[4] = t
+        if frozen:
+            it[6] = 1
+            it[1] = 1  # frozen: Python from the next tick on (the EKF is told at the sync)
+        else:
+            fl[1] += up
+            fl[2] += o[_O_ACC_W]
+            fl[3] += o[_O_ACC_W + 1]
+            it[10] += 1
+        # attitude control and the mixer (stages.control.AttitudeControl.step, a new estimate: no IMU gap)
+        kind = it[2]
+        tq = torque[i]
+        if kind == 1:
+            _cascade(ca[i], cb[i], cc[i], sp[i], o[_O_EULER : _O_EULER + 3], o[_O_OMEGA : _O_OMEGA + 3], tq)
+            _mix(mix_k[i], t_max[i], fl[0], tq, thrusts[i])
+        else:
+            if kind == 2:
+                _adrc_attitude(ca[i], cb[i], sp[i], o[_O_EULER : _O_EULER + 3], tq)
+            else:
+                _ladrc_attitude(ca[i], cb[i], sp[i], o[_O_EULER : _O_EULER + 3], tq)
+            _mix_with_applied(mix_k[i], t_max[i], fl[0], tq, thrusts[i], applied)
+            st = cb[i]
+            for r in range(3):
+                st[r, U] = applied[r]
+        for r in range(4):
+            ctrl[i, r] = thrusts[i, r]
+        it[7] += 1
+    return n_left
+
+
+class FastPath:
+    """The arrays `fast_tick` works on for a group's flights (row i = flight i), and the copies to and from
+    their Python objects."""
+
+    def __init__(self, flights: Sequence[Flight], ctrl: np.ndarray, sensordata: np.ndarray) -> None:
+        from numba.typed import List
+
+        n = len(flights)
+        self.flights = list(flights)
+        s = flights[0].schedule
+        self._p_imu = s.imu
+        # visited in the kernel only at ticks where nothing but the IMU-rate stages is due, for every flight
+        self._quiet = [s.estimator, s.height, s.log]
+        self.usable = s.imu == s.attitude and s.imu % s.base == 0
+        self.ctrl, self.sd = ctrl, sensordata
+        self.ticks = np.zeros((n, 6), dtype=np.int64)
+        self.ints = np.zeros((n, 11), dtype=np.int64)
+        self.floats = np.zeros((n, 5))
+        self.last_acc = np.zeros((n, 3))
+        self.sp, self.torque, self.thrusts = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
+        self.est = np.zeros((n, _N_O))
+        self.lsb = np.zeros((n, 6))
+        self.t_max = np.zeros(n)
+        self.applied = np.zeros(3)
+        self.left = np.zeros(n, dtype=np.int64)
+        self.kernel_visits = 0  # vehicle-ticks flown by the kernel (the others were visited in Python)
+        dummy2 = np.zeros((1, 1))
+        totals, outs, ahrs, ca, cb, cc, mix_k = (List() for _ in range(7))
+        self._cache: list[list] = []
+        for i, f in enumerate(flights):
+            imu = f.sensors._imu
+            kind = self._kind(f)
+            ints = self.ints[i]
+            ints[2] = kind
+            ints[1] = 0 if kind else 1
+            ints[4] = f.ahrs.config.accel_freeze_samples if kind else 1
+            ints[8] = imu.period
+            ints[9] = int(f.plant.model.sensor("accel").adr[0])
+            lo, hi = imu._itf_lo, imu._itf_hi
+            self.ticks[i, 4:6] = (_tick(lo), _tick(hi))
+            self.lsb[i] = imu._lsb
+            c = f.attitude_ctrl
+            if kind == PID:
+                arrays = (c.axes, c.rate, c.state)
+            elif kind in (ADRC, LADRC):
+                arrays = (c.params, c.state, dummy2)
+            else:
+                arrays = (dummy2, dummy2, dummy2)
+            ca.append(np.ascontiguousarray(arrays[0]))
+            cb.append(arrays[1])
+            cc.append(np.ascontiguousarray(arrays[2]))
+            if kind == PID and not (ca[i] is c.axes and cc[i] is c.state):
+                raise RuntimeError("the PID's arrays must be C-contiguous")
+            mix_k.append(f.mixer._k)
+            self.t_max[i] = f.mixer._t_max
+            ahrs.append(f.ahrs._s if kind else np.zeros(_S_ACC_OK + 1))
+            totals.append(imu._noise.total)
+            outs.append(imu._out)
+            self._cache.append([imu._noise.total, imu._out])
+        self.totals, self.outs, self.ahrs_s, self.ca, self.cb, self.cc, self.mix_k = (
+            totals, outs, ahrs, ca, cb, cc, mix_k)
+
+    @staticmethod
+    def _kind(f: Flight) -> int:
+        """The controller's kernel code, or 0 where this flight is always visited in Python."""
+        if f.log is None:  # not begun (its begin() failed)
+            return 0
+        imu, nav = f.sensors._imu, f.navigation
+        if f.ahrs is None or type(f.ahrs) is not Ahrs or nav._ahrs is not f.ahrs:
+            return 0
+        if "poll" not in vars(imu) or imu._view is None:  # a delay line, or no live truth view: Python
+            return 0
+        if type(f.attitude.controller) is not type(f.attitude_ctrl):
+            return 0
+        return _KINDS.get(type(f.attitude_ctrl), 0)
+
+    def candidate(self, k: int, flying: bool, end: int) -> int:
+        """The IMU noise row of tick k if the kernel may take it (else -1): a flying, IMU-rate tick with no
+        100 Hz stage due, not the last, and not the first sample of a new noise block (drawn in Python)."""
+        if not self.usable or not flying or k % self._p_imu or k == end:
+            return -1
+        for p in self._quiet:
+            if k % p == 0:
+                return -1
+        row = noise_row(k // self._p_imu)
+        return row if row else -1
+
+    def tick(self, k: int, t: float, row: int, ids: np.ndarray) -> np.ndarray:
+        """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
+        n = fast_tick(k, t, row, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
+                      self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.totals, self.outs,
+                      self.ahrs_s, self.ca, self.cb, self.cc, self.mix_k, self.t_max, self.applied)
+        self.kernel_visits += len(ids) - n
+        return self.left[:n]
+
+    def export(self, i: int) -> None:
+        """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
+        f = self.flights[i]
+        it = self.ints[i]
+        if not it[2]:
+            return
+        suite = f.sensors
+        imu, nav, bus = suite._imu, f.navigation, f.bus
+        tk = self.ticks[i]
+        tk[0] = _tick(imu.next_k)
+        tk[1] = _tick(suite._slow_next_k)
+        tk[2] = _tick(f.next_guide)
+        tk[3] = _tick(f.disturbances.next_k)
+        it[0] = imu._j
+        fr = nav._freeze
+        it[3] = fr._repeats
+        last = fr._last
+        it[5] = last is not None
+        if last is not None:
+            self.last_acc[i] = last
+        it[1] = nav._accel_frozen or not f.ahrs._aligned
+        it[7] = 0
+        it[10] = nav._acc_n
+        fl = self.floats[i]
+        fl[0], fl[1], fl[2], fl[3] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
+        self.sp[i] = bus.sp_euler
+        cache = self._cache[i]
+        total, out = imu._noise.total, imu._out
+        if total is not cache[0]:
+            cache[0] = self.totals[i] = total
+        if out is not cache[1]:
+            cache[1] = self.outs[i] = out
+
+    def sync(self, i: int) -> None:
+        """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
+        it = self.ints[i]
+        m = int(it[7])
+        if m == 0:
+            return
+        f = self.flights[i]
+        suite = f.sensors
+        imu, nav, bus = suite._imu, f.navigation, f.bus
+        advance = imu._noise.advance
+        for _ in range(m):
+            advance()
+        imu._j = int(it[0])
+        imu._next_sample = imu.next_k = int(self.ticks[i, 0])
+        fr = nav._freeze
+        fr._repeats = int(it[3])
+        fr._last = tuple(self.last_acc[i].tolist())
+        fl = self.floats[i]
+        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(1), fl.item(2), fl.item(3)
+        nav._acc_n = int(it[10])
+        if it[6]:  # the accelerometer froze at the last fast tick
+            it[6] = 0
+            nav._accel_frozen = True
+            if nav._ekf is not None:
+                nav._ekf.set_accel_stuck(True)
+        o = self.est[i].copy()
+        f.ahrs._out = o
+        att = bus.att = _message(fl.item(4), o, o.item(_O_ACC_W + 2), "ahrs")
+        stage = f.attitude
+        stage._att, stage._stale = att, 0
+        bus.torque = self.torque[i].copy()
+        bus.thrusts = self.thrusts[i].copy()
+        it[7] = 0
