@@ -214,3 +214,16 @@ def test_a_sweep_with_randomized_mass_and_motor_lag_matches_the_flights_flown_al
     for i, s in enumerate(specs):
         assert done[i][1] is None
         _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
+
+
+def test_the_readme_lockstep_block_is_the_recorded_measurement():
+    import importlib.util
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("lockstep_doc", root / "tools" / "lockstep_doc.py")
+    lockstep_doc = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(lockstep_doc)
+    doc, wall = lockstep_doc.records()
+    assert sorted((r["n"], r["threads"]) for r in doc["rows"]) == [(n, t) for n in (1, 16, 64, 256) for t in (1, 2)]
+    assert all(r["ratio"] == pytest.approx(r["rtf_per_vehicle"] / r["raw_rtf"]) for r in doc["rows"])
+    assert lockstep_doc.readme_block(lockstep_doc.README.read_text()) == lockstep_doc.block(doc, wall)

@@ -7,9 +7,16 @@ first flight of the process is flown untimed: it loads the numba kernels from th
 compiles them, the first time on a machine).
 
     python tools/bench.py [--scenario scenarios/paper_fig5_jamming_hold.yaml] [--repeats 5] [--record]
+    python tools/bench.py --lockstep [--record]
 
 --record writes the numbers, the CPU model and the date to docs/performance.json and regenerates the
 README's Performance block from it (tools/perf_doc.py; a test checks the two agree).
+
+--lockstep measures lockstep groups instead (uavctl.lockstep): N = 1, 16, 64, 256 flights of the campaign's
+hover phase (seeds 0..N-1, 4 s each) with 1 and 2 MuJoCo threads, each timed next to a raw `mj_step` run of
+the same model; it prints the per-vehicle real-time factor (N x simulated time / wall time), its ratio to
+raw `mj_step`, and where a group's time goes (batch physics, the fast kernel, the Python-visited stages).
+With --record it writes docs/lockstep.json and the README's lockstep block (tools/lockstep_doc.py).
 """
 
 from __future__ import annotations
@@ -21,6 +28,7 @@ import statistics
 import time
 from pathlib import Path
 
+import lockstep_doc  # tools/lockstep_doc.py
 import perf_doc  # tools/perf_doc.py (this script's folder is on the path when it runs)
 
 from uavctl.atomic import write_json
@@ -62,13 +70,106 @@ def stack_rtf(scenario: Path, controller: str) -> float:
     return log.t_s[-1] / wall
 
 
+LOCKSTEP_SCENARIO = ROOT / "scenarios" / "campaigns" / "phases" / "hover.yaml"
+LOCKSTEP_SIZES = (1, 16, 64, 256)
+LOCKSTEP_THREADS = (1, 2)
+LOCKSTEP_DURATION_S = 4.0
+
+
+def lockstep_group(scenario: Path, controller: str, n: int, nthread: int) -> dict[str, float]:
+    """Fly n seeds of `scenario` as one lockstep group; the per-vehicle real-time factor and the time split."""
+    from uavctl.lockstep import LockstepFlight, LockstepGroup
+
+    scn = load_scenario(scenario, {"duration_s": LOCKSTEP_DURATION_S})
+    group = LockstepGroup([LockstepFlight(scn, controller, None, seed) for seed in range(n)], nthread)
+    physics_s, kernel_s = [0.0], [0.0]
+    step = group.physics.step
+
+    def timed_step(ids, nstep):  # the batch physics, timed
+        t = time.perf_counter()
+        step(ids, nstep)
+        physics_s[0] += time.perf_counter() - t
+
+    group.physics.step = timed_step
+    t0 = time.perf_counter()
+    sim_s = []
+
+    def done(i, log, exc):
+        if exc is not None:
+            raise exc
+        sim_s.append(log.t_s[-1])
+
+    # the fast kernel, timed: wrap the group's FastPath.tick once it exists (run() builds it)
+    from uavctl.lockstep import fast as fast_mod
+
+    tick = fast_mod.FastPath.tick
+
+    def timed_tick(self, *args):
+        t = time.perf_counter()
+        out = tick(self, *args)
+        kernel_s[0] += time.perf_counter() - t
+        return out
+
+    fast_mod.FastPath.tick = timed_tick
+    try:
+        group.run(done)
+    finally:
+        fast_mod.FastPath.tick = tick
+    wall = time.perf_counter() - t0
+    return {"n": n, "threads": nthread, "rtf_per_vehicle": sum(sim_s) / wall, "wall_s": wall,
+            "physics_share": physics_s[0] / wall, "kernel_share": kernel_s[0] / wall,
+            "kernel_visits": group.fast.kernel_visits if group.fast is not None else 0}
+
+
+def lockstep_sweep(controller: str) -> dict:
+    """Every (N, threads) of the sweep, each next to a raw mj_step run; the solo full stack for reference."""
+    scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
+    lockstep_group(LOCKSTEP_SCENARIO, controller, 2, 1)  # untimed: loads the kernels
+    rows = []
+    for n in LOCKSTEP_SIZES:
+        for nthread in LOCKSTEP_THREADS:
+            raw = raw_rtf(scn.vehicle.model, 5.0)
+            row = lockstep_group(LOCKSTEP_SCENARIO, controller, n, nthread)
+            raw_after = raw_rtf(scn.vehicle.model, 5.0)
+            row["raw_rtf"] = (raw + raw_after) / 2
+            row["ratio"] = row["rtf_per_vehicle"] / row["raw_rtf"]
+            rows.append(row)
+            print(f"N={n:4d} threads={nthread}: per vehicle {row['rtf_per_vehicle']:6.1f}x real time, "
+                  f"raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
+                  f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
+                  f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
+    raw = raw_rtf(scn.vehicle.model, 5.0)
+    solo = stack_rtf_of(scn, controller)
+    return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,
+            "physics_hz": scn.rates_hz.physics, "rows": rows, "solo_ratio": solo / raw,
+            "cpu": cpu_model(), "cpus": len(os.sched_getaffinity(0)), "date": datetime.date.today().isoformat()}
+
+
+def stack_rtf_of(scn, controller: str) -> float:
+    """The solo full stack's real-time factor on a loaded scenario."""
+    t0 = time.perf_counter()
+    log = Flight(scn, controller, None, None).run()
+    return log.t_s[-1] / (time.perf_counter() - t0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "paper_fig5_jamming_hold.yaml")
     ap.add_argument("--controller", default="adrc")
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--record", action="store_true", help="write docs/performance.json and the README block")
+    ap.add_argument("--lockstep", action="store_true", help="measure lockstep groups (N = 1, 16, 64, 256)")
     args = ap.parse_args()
+    if args.lockstep:
+        load_before = os.getloadavg()[0]
+        doc = lockstep_sweep(args.controller)
+        doc["load_average"] = [round(load_before, 1), round(os.getloadavg()[0], 1)]
+        print(lockstep_doc.render(doc))
+        if args.record:
+            write_json(lockstep_doc.RECORD, doc)
+            lockstep_doc.update_readme()
+            print(f"wrote {lockstep_doc.RECORD} and the lockstep block of {lockstep_doc.README}")
+        return
     scn = load_scenario(args.scenario)
     # One untimed flight first: the process loads (or, the first time ever, compiles) the numba kernels.
     warm_up = stack_rtf(args.scenario, args.controller)

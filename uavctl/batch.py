@@ -758,7 +758,7 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
     outcome = BatchResult([], len(runs), len(runs) - len(todo))
     in_flight: dict[Future, list[RunSpec]] = {}
     submitted: dict[Future, float] = {}
-    early: set[str] = set()  # runs of groups still flying whose result.json the driver has already recorded
+    recorded: set[str] = set()  # runs with a summary row from this batch (a group's may come before its end)
 
     def finish(fut: Future, task: list[RunSpec]) -> None:
         submitted.pop(fut, None)
@@ -769,9 +769,8 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
             statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
                          "traceback": "".join(traceback.format_exception(exc))}] * len(task)
         for run, status in zip(task, statuses, strict=True):
-            if run.run_id in early and status["status"] == "done":
-                continue
-            record(run, status)
+            if run.run_id not in recorded:  # finish may be called again after a Ctrl-C in the middle of it
+                record(run, status)
 
     def look_in_groups() -> None:
         """Record the runs of flying groups that have written their result.json (a group reports to the
@@ -779,14 +778,14 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
         for fut, task in in_flight.items():
             if len(task) > 1:
                 for run in task:
-                    if run.run_id not in early:
+                    if run.run_id not in recorded:
                         result = finished_result(out / run.run_id, run)
                         if result is not None:
-                            early.add(run.run_id)
                             record(run, {"status": "done", "result": result,
                                          "elapsed_s": time.monotonic() - submitted[fut]})
 
     def record(run: RunSpec, status: dict[str, Any]) -> None:
+        recorded.add(run.run_id)
         row = summary_row(run, status, out / run.run_id, resumed=False)
         if status.get("traceback"):
             (out / run.run_id).mkdir(parents=True, exist_ok=True)
@@ -802,7 +801,8 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                 while len(in_flight) >= max_in_flight:
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        finish(fut, in_flight.pop(fut))
+                        finish(fut, in_flight[fut])
+                        del in_flight[fut]
                     look_in_groups()
                 for run in task:
                     _prepare(out / run.run_id)
@@ -820,7 +820,8 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
             while in_flight:
                 done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    finish(fut, in_flight.pop(fut))
+                    finish(fut, in_flight[fut])
+                    del in_flight[fut]
                 look_in_groups()
         except KeyboardInterrupt:
             outcome.interrupted = True
@@ -828,17 +829,17 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                 if fut.cancel():
                     del in_flight[fut]
             if in_flight:
-                progress.note(f"interrupted: waiting for {len(in_flight)} runs in the air "
+                progress.note(f"interrupted: waiting for {sum(map(len, in_flight.values()))} runs in the air "
                               "(Ctrl-C again to abandon them)")
             try:
                 while in_flight:
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        run = in_flight.pop(fut)
                         if not fut.cancelled():
-                            finish(fut, run)
+                            finish(fut, in_flight[fut])
+                        del in_flight[fut]
             except KeyboardInterrupt:
-                outcome.abandoned = len(in_flight)
+                outcome.abandoned = sum(len(t) for t in in_flight.values())
     finally:
         summary.flush()
         progress.close()

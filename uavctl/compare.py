@@ -12,9 +12,10 @@ from __future__ import annotations
 import csv
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from uavctl.atomic import atomic_path, write_json
+from uavctl.lockstep.plan import plan_groups
 from uavctl.report_table import KEY_METRICS, lookup, number
 from uavctl.runner import run_to_dir
 from uavctl.scenario import Scenario
@@ -29,20 +30,61 @@ def _one(args: tuple[Scenario, Path, str, str, int, str, bool]) -> dict[str, Any
     return run_to_dir(scn, out, controller, estimator, seed, recording=recording, scenario_file=scenario_file)
 
 
+class _Job(NamedTuple):
+    scenario: Scenario
+    out: Path
+    controller: str
+    estimator: str
+    seed: int
+    scenario_file: str
+    recording: bool
+
+
+def _group(jobs: list[_Job]) -> list[dict[str, Any]]:
+    """Fly `jobs` as one lockstep group (uavctl.lockstep), each written as `_one` writes it; their results."""
+    from uavctl.lockstep import FlightSpec, fly_lockstep
+    from uavctl.runner import write_run
+
+    results: list[dict[str, Any] | None] = [None] * len(jobs)
+
+    def done(i: int, log: Any, exc: BaseException | None) -> None:
+        if exc is not None:
+            raise exc
+        j = jobs[i]
+        results[i] = write_run(j.scenario, log, j.out, j.recording, j.scenario_file)
+
+    fly_lockstep([FlightSpec(j.scenario, j.controller, j.estimator, j.seed) for j in jobs], done,
+                 group_size=len(jobs))
+    return [r for r in results if r is not None]
+
+
 def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimators: list[str], seeds: list[int],
-            out: Path, workers: int = 1, recording: bool = True) -> list[dict[str, Any]]:
-    """Fly every (controller, estimator, seed) into out/<controller>-<estimator>-s<seed>; their results."""
+            out: Path, workers: int = 1, recording: bool = True, lockstep: int = 64) -> list[dict[str, Any]]:
+    """Fly every (controller, estimator, seed) into out/<controller>-<estimator>-s<seed>; their results.
+
+    `lockstep` > 1: built-in runs fly in lockstep groups of at most that many (uavctl.lockstep.plan), the
+    same results as one by one; 1: each run on its own.
+    """
     jobs = [
-        (scn, out / f"{c}-{e}-s{s}", c, e, s, str(scenario_file), recording)
+        _Job(scn, out / f"{c}-{e}-s{s}", c, e, s, str(scenario_file), recording)
         for c in controllers
         for e in estimators
         for s in seeds
     ]
     out.mkdir(parents=True, exist_ok=True)
+    groups = plan_groups(jobs, lockstep, workers) if lockstep > 1 else [[j] for j in jobs]
+    order = {id(j): i for i, j in enumerate(jobs)}
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            return list(pool.map(_one, jobs))
-    return [_one(j) for j in jobs]
+            done = list(pool.map(_task, groups))
+    else:
+        done = [_task(g) for g in groups]
+    by_job = {order[id(j)]: r for g, rs in zip(groups, done, strict=True) for j, r in zip(g, rs, strict=True)}
+    return [by_job[i] for i in range(len(jobs))]
+
+
+def _task(group: list[_Job]) -> list[dict[str, Any]]:
+    return [_one(tuple(group[0]))] if len(group) == 1 else _group(group)  # type: ignore[arg-type]
 
 
 def by_seed(results: list[dict[str, Any]], controller: str, estimator: str, path: str,

@@ -1,0 +1,101 @@
+"""The README's lockstep block, generated from docs/lockstep.json (written by `tools/bench.py --lockstep --record`)
+and docs/lockstep_walltime.json (written by `tools/lockstep_walltime.py --record`).
+
+Standard library only, so that the test comparing the README with the record times nothing.
+
+    python tools/lockstep_doc.py      # rewrite the README block from docs/lockstep.json
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+RECORD = ROOT / "docs" / "lockstep.json"
+WALLTIME = ROOT / "docs" / "lockstep_walltime.json"
+README = ROOT / "README.md"
+START, END = "<!-- lockstep:start -->", "<!-- lockstep:end -->"
+TARGET_RATIO, TARGET_THREADS = 0.5, 1.8  # issue 17: at N = 64, one core; and 2 threads over 1
+
+
+def _row(doc: dict[str, Any], n: int, threads: int) -> dict[str, Any]:
+    return next(r for r in doc["rows"] if r["n"] == n and r["threads"] == threads)
+
+
+def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
+    """The markdown of the lockstep block for a record of the sweep (and of the wall times, if any)."""
+    lines = [
+        f"Lockstep groups of the `{doc['scenario']}` flight ({doc['duration_s']:g} s, {doc['controller']}, seeds "
+        f"0..N-1) on {doc['cpu']} ({doc['cpus']} CPUs, shared: load average {doc['load_average'][0]:g} before, "
+        f"{doc['load_average'][1]:g} after; {doc['date']}). Per-vehicle real-time factor = N × simulated time / "
+        "wall time; its ratio to raw `mj_step` timed in the same run (before and after each group).",
+        "",
+        "| N | MuJoCo threads | per vehicle (× real time) | ratio to raw `mj_step` | batch physics | fast kernel "
+        "| Python stages and loop |",
+        "|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in doc["rows"]:
+        py = 1.0 - r["physics_share"] - r["kernel_share"]
+        lines.append(f"| {r['n']} | {r['threads']} | {r['rtf_per_vehicle']:.1f} | {r['ratio']:.3f} | "
+                     f"{r['physics_share']:.0%} | {r['kernel_share']:.0%} | {py:.0%} |")
+    one, two = _row(doc, 64, 1), _row(doc, 64, 2)
+    gain = two["rtf_per_vehicle"] / one["rtf_per_vehicle"]
+    ok1 = "reached" if one["ratio"] >= TARGET_RATIO else "not reached"
+    ok2 = "reached" if gain >= TARGET_THREADS else "not reached"
+    lines += [
+        "",
+        f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step`. "
+        f"Target at N = 64 on one core: {TARGET_RATIO} of raw `mj_step`, {ok1} ({one['ratio']:.3f}); 2 threads "
+        f"over 1 at N = 64: {TARGET_THREADS}×, {ok2} ({gain:.2f}×). The Python column is where the time goes: "
+        "the 100 Hz stages (EKF with FDI, the other estimators, guidance, height control, logging) still run "
+        "per vehicle in Python (docs/lockstep.md). `python tools/bench.py --lockstep --record` measures again "
+        "and rewrites this block.",
+    ]
+    if wall is not None:
+        def both(name: str) -> str:
+            a, b = wall[f"{name}_per_flight_s"], wall[f"{name}_lockstep_s"]
+            return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups ({a / b:.2f}×)"
+
+        lines += [
+            "",
+            f"Wall time on {wall['workers']} workers, on a fixed subset ({wall['date']}, load average "
+            f"{wall['load_average'][0]:g} before, {wall['load_average'][1]:g} after): the fault campaign "
+            f"(scenarios/campaigns/faults.yaml, every cell, {wall['campaign_seeds']} seed) {both('campaign')}; "
+            f"the claims' three figures ({wall['claims_seeds']} paired seeds) {both('claims')}. "
+            "`python tools/lockstep_walltime.py --record` measures again.",
+        ]
+    return "\n".join(lines)
+
+
+def records() -> tuple[dict[str, Any], dict[str, Any] | None]:
+    """The sweep's record and the wall times' (None if not measured yet)."""
+    doc = json.loads(RECORD.read_text(encoding="utf-8"))
+    wall = json.loads(WALLTIME.read_text(encoding="utf-8")) if WALLTIME.exists() else None
+    return doc, wall
+
+
+def block(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
+    return f"{START}\n{render(doc, wall)}\n{END}"
+
+
+def readme_block(text: str) -> str:
+    """The lockstep block as it is in the README text (markers included)."""
+    start, end = text.index(START), text.index(END) + len(END)
+    return text[start:end]
+
+
+def update_readme(readme: Path = README) -> None:
+    """Rewrite the README's block from the records on disk."""
+    text = readme.read_text(encoding="utf-8")
+    readme.write_text(text.replace(readme_block(text), block(*records())), encoding="utf-8")
+
+
+def main() -> None:
+    update_readme()
+    print(f"rewrote the lockstep block of {README} from {RECORD}")
+
+
+if __name__ == "__main__":
+    main()
