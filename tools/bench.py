@@ -124,7 +124,8 @@ def lockstep_group(scenario: Path, controller: str, n: int, nthread: int) -> dic
 def lockstep_sweep(controller: str) -> dict:
     """Every (N, threads) of the sweep, each next to a raw mj_step run; the solo full stack for reference."""
     scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
-    lockstep_group(LOCKSTEP_SCENARIO, controller, 2, 1)  # untimed: loads the kernels
+    for n in (1, 2):  # untimed: loads the kernels (a batch of one has other array layouts: its own compile)
+        lockstep_group(LOCKSTEP_SCENARIO, controller, n, 1)
     rows = []
     for n in LOCKSTEP_SIZES:
         for nthread in LOCKSTEP_THREADS:

@@ -26,7 +26,17 @@ import numpy as np
 from uavctl.control.adrc import AdrcAttitude, LinearAdrcAttitude, U, _adrc_attitude, _ladrc_attitude
 from uavctl.control.attitude import PidAttitude, _cascade
 from uavctl.control.mixer import _mix, _mix_with_applied
-from uavctl.estimation.attitude import _N_O, _O_ACC_W, _O_EULER, _O_OMEGA, _S_ACC_OK, Ahrs, _mahony_step, _message
+from uavctl.estimation.attitude import (
+    _N_O,
+    _N_S,
+    _O_ACC_W,
+    _O_EULER,
+    _O_OMEGA,
+    _S_ACC_OK,
+    Ahrs,
+    _mahony_step,
+    _message,
+)
 from uavctl.flight import Flight
 from uavctl.jit import kernel
 from uavctl.noise import BLOCK
@@ -55,7 +65,9 @@ def fast_tick(
     k: int, t: float, row: int, ids: np.ndarray, left: np.ndarray,
     ticks: np.ndarray, ints: np.ndarray, floats: np.ndarray, last_acc: np.ndarray,
     sp: np.ndarray, torque: np.ndarray, thrusts: np.ndarray, est: np.ndarray, ctrl: np.ndarray, sd: np.ndarray,
-    lsb: np.ndarray, totals, outs, ahrs, ca, cb, cc, mix_k, t_max: np.ndarray, applied: np.ndarray,
+    lsb: np.ndarray, noise: np.ndarray, pend: np.ndarray, ahrs: np.ndarray,
+    pid_axes: np.ndarray, pid_rate: np.ndarray, pid_state: np.ndarray, adrc_p: np.ndarray, adrc_s: np.ndarray,
+    ladrc_p: np.ndarray, ladrc_s: np.ndarray, mix_k: np.ndarray, t_max: np.ndarray, applied: np.ndarray,
 ) -> int:
     """Tick k (time t, IMU noise row `row`) of the vehicles `ids`; those that cannot take it here go to
     `left` (their count is returned), to be visited in Python.
@@ -63,26 +75,28 @@ def fast_tick(
     ticks[i]: next IMU sample, slow sensors' next tick, guidance's, disturbances', IMU interference window
     [lo, hi); ints[i]: IMU output row j, blocked (1: Python only), kind, accel repeats, freeze count, has a
     last accel, froze now, pending (fast ticks since the last export), IMU period, sensordata address,
-    estimator count; floats[i]: collective, estimator sums up, x, y, the estimate's time.
+    estimator count, j at the last export; floats[i]: collective, estimator sums up, x, y, the estimate's
+    time. The IMU readings go to pend[i, pending] (copied into the IMU's own block at the sync).
     """
     n_left = 0
+    cap = pend.shape[1]
     for i in ids:
         tk = ticks[i]
         it = ints[i]
+        m = it[7]
         if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or k >= tk[3] or (tk[4] <= k < tk[5])
-                or it[0] > _IMU_ROWS):
+                or it[0] > _IMU_ROWS or m >= cap):
             left[n_left] = i
             n_left += 1
             continue
-        # sensing: the IMU's clean reading into row j of its output block (sensors._Imu._clean)
-        j = it[0]
-        out = outs[i]
+        # sensing: the IMU's clean reading (sensors._Imu._clean), in row m of the pending readings
+        out = pend[i]
         a = it[9]
-        _imu_clean(totals[i], row, lsb[i], out, j, sd[i, a : a + 6])
-        it[0] = j + 1
+        _imu_clean(noise[i], row, lsb[i], out, m, sd[i, a : a + 6])
+        it[0] += 1
         tk[0] = k + it[8]
         # navigation: the accelerometer-freeze check (attitude.AccelFreeze), the AHRS, the estimator sums
-        a0, a1, a2 = out[j, 0], out[j, 1], out[j, 2]
+        a0, a1, a2 = out[m, 0], out[m, 1], out[m, 2]
         la = last_acc[i]
         if it[5] != 0 and a0 == la[0] and a1 == la[1] and a2 == la[2]:
             it[3] += 1
@@ -94,7 +108,7 @@ def fast_tick(
         s = ahrs[i]
         s[_S_ACC_OK] = 0.0 if frozen else 1.0
         o = est[i]
-        up = _mahony_step(s, o, t, out[j, 0:3], out[j, 3:6])
+        up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
         fl = floats[i]
         fl[4] = t
         if frozen:
@@ -108,31 +122,32 @@ def fast_tick(
         # attitude control and the mixer (stages.control.AttitudeControl.step, a new estimate: no IMU gap)
         kind = it[2]
         tq = torque[i]
+        euler = o[_O_EULER : _O_EULER + 3]
         if kind == 1:
-            _cascade(ca[i], cb[i], cc[i], sp[i], o[_O_EULER : _O_EULER + 3], o[_O_OMEGA : _O_OMEGA + 3], tq)
+            _cascade(pid_axes[i], pid_rate[i], pid_state[i], sp[i], euler, o[_O_OMEGA : _O_OMEGA + 3], tq)
             _mix(mix_k[i], t_max[i], fl[0], tq, thrusts[i])
         else:
             if kind == 2:
-                _adrc_attitude(ca[i], cb[i], sp[i], o[_O_EULER : _O_EULER + 3], tq)
+                st = adrc_s[i]
+                _adrc_attitude(adrc_p[i], st, sp[i], euler, tq)
             else:
-                _ladrc_attitude(ca[i], cb[i], sp[i], o[_O_EULER : _O_EULER + 3], tq)
+                st = ladrc_s[i]
+                _ladrc_attitude(ladrc_p[i], st, sp[i], euler, tq)
             _mix_with_applied(mix_k[i], t_max[i], fl[0], tq, thrusts[i], applied)
-            st = cb[i]
             for r in range(3):
                 st[r, U] = applied[r]
         for r in range(4):
             ctrl[i, r] = thrusts[i, r]
-        it[7] += 1
+        it[7] = m + 1
     return n_left
 
 
 class FastPath:
     """The arrays `fast_tick` works on for a group's flights (row i = flight i), and the copies to and from
-    their Python objects."""
+    their Python objects. The AHRS's and the controllers' state arrays become rows of the group's arrays
+    (their objects hold views of them), so the kernel updates them in place as their own kernels do."""
 
     def __init__(self, flights: Sequence[Flight], ctrl: np.ndarray, sensordata: np.ndarray) -> None:
-        from numba.typed import List
-
         n = len(flights)
         self.flights = list(flights)
         s = flights[0].schedule
@@ -142,7 +157,7 @@ class FastPath:
         self.usable = s.imu == s.attitude and s.imu % s.base == 0
         self.ctrl, self.sd = ctrl, sensordata
         self.ticks = np.zeros((n, 6), dtype=np.int64)
-        self.ints = np.zeros((n, 11), dtype=np.int64)
+        self.ints = np.zeros((n, 12), dtype=np.int64)
         self.floats = np.zeros((n, 5))
         self.last_acc = np.zeros((n, 3))
         self.sp, self.torque, self.thrusts = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
@@ -151,42 +166,49 @@ class FastPath:
         self.t_max = np.zeros(n)
         self.applied = np.zeros(3)
         self.left = np.zeros(n, dtype=np.int64)
+        self.noise = np.zeros((n, BLOCK, 6))
+        self.pend = np.zeros((n, min(self._quiet) // s.imu + 1, 6))
         self.kernel_visits = 0  # vehicle-ticks flown by the kernel (the others were visited in Python)
-        dummy2 = np.zeros((1, 1))
-        totals, outs, ahrs, ca, cb, cc, mix_k = (List() for _ in range(7))
-        self._cache: list[list] = []
-        for i, f in enumerate(flights):
+        self._blocks: list[np.ndarray | None] = [None] * n  # the noise block each row of `noise` copies
+        kinds = [self._kind(f) for f in flights]
+        first = {kind: next((f for f, kd in zip(flights, kinds, strict=True) if kd == kind), None)
+                 for kind in (PID, ADRC, LADRC)}
+
+        def rows(kind: int, name: str) -> np.ndarray:
+            f = first[kind]
+            return np.zeros((n, *getattr(f.attitude_ctrl, name).shape)) if f is not None else np.zeros((n, 1, 1))
+
+        self.pid_axes, self.pid_rate, self.pid_state = rows(PID, "axes"), rows(PID, "rate"), rows(PID, "state")
+        self.adrc_p, self.adrc_s = rows(ADRC, "params"), rows(ADRC, "state")
+        self.ladrc_p, self.ladrc_s = rows(LADRC, "params"), rows(LADRC, "state")
+        self.ahrs = np.zeros((n, _N_S))
+        self.mix_k = np.zeros((n, *flights[0].mixer._k.shape))
+        for i, (f, kind) in enumerate(zip(flights, kinds, strict=True)):
             imu = f.sensors._imu
-            kind = self._kind(f)
-            ints = self.ints[i]
-            ints[2] = kind
-            ints[1] = 0 if kind else 1
-            ints[4] = f.ahrs.config.accel_freeze_samples if kind else 1
-            ints[8] = imu.period
-            ints[9] = int(f.plant.model.sensor("accel").adr[0])
-            lo, hi = imu._itf_lo, imu._itf_hi
-            self.ticks[i, 4:6] = (_tick(lo), _tick(hi))
+            it = self.ints[i]
+            it[2], it[1] = kind, 0 if kind else 1
+            if not kind:
+                continue
+            it[4] = f.ahrs.config.accel_freeze_samples
+            it[8] = imu.period
+            it[9] = int(f.plant.model.sensor("accel").adr[0])
+            self.ticks[i, 4:6] = (_tick(imu._itf_lo), _tick(imu._itf_hi))
             self.lsb[i] = imu._lsb
+            self.mix_k[i] = f.mixer._k
+            self.t_max[i] = f.mixer._t_max
+            self.ahrs[i] = f.ahrs._s
+            f.ahrs._s = self.ahrs[i]
             c = f.attitude_ctrl
             if kind == PID:
-                arrays = (c.axes, c.rate, c.state)
-            elif kind in (ADRC, LADRC):
-                arrays = (c.params, c.state, dummy2)
+                for name, arr in (("axes", self.pid_axes), ("rate", self.pid_rate), ("state", self.pid_state)):
+                    arr[i] = getattr(c, name)
+                    setattr(c, name, arr[i])
             else:
-                arrays = (dummy2, dummy2, dummy2)
-            ca.append(np.ascontiguousarray(arrays[0]))
-            cb.append(arrays[1])
-            cc.append(np.ascontiguousarray(arrays[2]))
-            if kind == PID and not (ca[i] is c.axes and cc[i] is c.state):
-                raise RuntimeError("the PID's arrays must be C-contiguous")
-            mix_k.append(f.mixer._k)
-            self.t_max[i] = f.mixer._t_max
-            ahrs.append(f.ahrs._s if kind else np.zeros(_S_ACC_OK + 1))
-            totals.append(imu._noise.total)
-            outs.append(imu._out)
-            self._cache.append([imu._noise.total, imu._out])
-        self.totals, self.outs, self.ahrs_s, self.ca, self.cb, self.cc, self.mix_k = (
-            totals, outs, ahrs, ca, cb, cc, mix_k)
+                p, st = (self.adrc_p, self.adrc_s) if kind == ADRC else (self.ladrc_p, self.ladrc_s)
+                p[i], st[i] = c.params, c.state
+                c.params, c.state = p[i], st[i]
+                for r, axis in enumerate(c.axes):
+                    axis.params, axis.state = c.params[r], c.state[r]
 
     @staticmethod
     def _kind(f: Flight) -> int:
@@ -216,8 +238,9 @@ class FastPath:
     def tick(self, k: int, t: float, row: int, ids: np.ndarray) -> np.ndarray:
         """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
         n = fast_tick(k, t, row, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
-                      self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.totals, self.outs,
-                      self.ahrs_s, self.ca, self.cb, self.cc, self.mix_k, self.t_max, self.applied)
+                      self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.noise, self.pend,
+                      self.ahrs, self.pid_axes, self.pid_rate, self.pid_state, self.adrc_p, self.adrc_s,
+                      self.ladrc_p, self.ladrc_s, self.mix_k, self.t_max, self.applied)
         self.kernel_visits += len(ids) - n
         return self.left[:n]
 
@@ -234,7 +257,7 @@ class FastPath:
         tk[1] = _tick(suite._slow_next_k)
         tk[2] = _tick(f.next_guide)
         tk[3] = _tick(f.disturbances.next_k)
-        it[0] = imu._j
+        it[0] = it[11] = imu._j
         fr = nav._freeze
         it[3] = fr._repeats
         last = fr._last
@@ -247,12 +270,10 @@ class FastPath:
         fl = self.floats[i]
         fl[0], fl[1], fl[2], fl[3] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
         self.sp[i] = bus.sp_euler
-        cache = self._cache[i]
-        total, out = imu._noise.total, imu._out
-        if total is not cache[0]:
-            cache[0] = self.totals[i] = total
-        if out is not cache[1]:
-            cache[1] = self.outs[i] = out
+        total = imu._noise.total
+        if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
+            self._blocks[i] = total
+            self.noise[i, : len(total)] = total
 
     def sync(self, i: int) -> None:
         """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
@@ -266,7 +287,9 @@ class FastPath:
         advance = imu._noise.advance
         for _ in range(m):
             advance()
-        imu._j = int(it[0])
+        j0 = int(it[11])
+        imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats them)
+        imu._j = j0 + m
         imu._next_sample = imu.next_k = int(self.ticks[i, 0])
         fr = nav._freeze
         fr._repeats = int(it[3])

@@ -1,9 +1,10 @@
 """The lockstep scheduler: N flights of one schedule visit the same ticks together, one batch step between.
 
-At each visited tick every flight still flying runs its own stages (`Flight.visit`, the very code a
-solo flight runs, so each flight's result is bit-identical to flying it alone), then one
-`BatchPhysics.step` advances all of them. A flight that ends (an outcome, the last tick, a failing
-plug-in, an exception) is masked out at once and handed to `on_done`; the others go on.
+At each visited tick every flight still flying runs its own stages: `Flight.visit`, the very code a
+solo flight runs, or at the IMU-rate ticks where nothing else is due the fast kernel (uavctl.lockstep.fast),
+which calls the same kernels on the same state; so each flight's result is bit-identical to flying it alone.
+Then one `BatchPhysics.step` advances all of them. A flight that ends (an outcome, the last tick, a
+failing plug-in, an exception) is masked out at once and handed to `on_done`; the others go on.
 """
 
 from __future__ import annotations
