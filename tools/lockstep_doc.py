@@ -56,7 +56,8 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     if wall is not None:
         def both(name: str) -> str:
             a, b = wall[f"{name}_per_flight_s"], wall[f"{name}_lockstep_s"]
-            return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups ({a / b:.2f}×)"
+            how = "faster" if a > b else "slower"
+            return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups of 16 ({a / b:.2f}×: {how})"
 
         lines += [
             "",
@@ -64,7 +65,8 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
             f"{wall['load_average'][0]:g} before, {wall['load_average'][1]:g} after): the fault campaign "
             f"(scenarios/campaigns/faults.yaml, every cell, {wall['campaign_seeds']} seed) {both('campaign')}; "
             f"the claims' three figures ({wall['claims_seeds']} paired seeds) {both('claims')}. "
-            "`python tools/lockstep_walltime.py --record` measures again.",
+            "With gains this small (or losses) lockstep is not the default: `uavctl batch --lockstep 16` turns it "
+            "on. `python tools/lockstep_walltime.py --record` measures again.",
         ]
     return "\n".join(lines)
 

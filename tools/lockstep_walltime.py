@@ -3,7 +3,8 @@
 The subset: the fault campaign (scenarios/campaigns/faults.yaml: every case, phase, controller and estimator)
 with one seed instead of ten, and the claims' three figures (uavctl.claims fly_fig8/fig5/fig7) with 4 paired
 seeds instead of 20, into a temporary folder; each flown with --no-lockstep and then with lockstep groups on
-2 workers. The machine is shared: the two modes run back to back, and the load average is recorded.
+2 workers (groups of at most 16). The machine is shared: the two modes run back to back, and the load average
+is recorded.
 
     python tools/lockstep_walltime.py [--record]    # --record: docs/lockstep_walltime.json and the README block
 """
@@ -27,7 +28,7 @@ from uavctl.atomic import write_json
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGN = ROOT / "scenarios" / "campaigns" / "faults.yaml"
-CAMPAIGN_SEEDS, CLAIMS_SEEDS, WORKERS = 1, 4, 2
+CAMPAIGN_SEEDS, CLAIMS_SEEDS, WORKERS, GROUP = 1, 4, 2, 16
 
 
 def campaign_s(out: Path, lockstep: bool) -> float:
@@ -35,7 +36,8 @@ def campaign_s(out: Path, lockstep: bool) -> float:
     cmd = [sys.executable, "-m", "uavctl.cli", "batch", str(CAMPAIGN), "--seeds", str(CAMPAIGN_SEEDS), "--workers",
            str(WORKERS), "--out", str(out), "--quiet", "--no-recording"]
     t0 = time.perf_counter()
-    subprocess.run([*cmd, *([] if lockstep else ["--no-lockstep"])], check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
+    mode = ["--lockstep", str(GROUP)] if lockstep else ["--no-lockstep"]
+    subprocess.run([*cmd, *mode], check=True, cwd=ROOT, stdout=subprocess.DEVNULL,
                    stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
 
@@ -43,7 +45,7 @@ def campaign_s(out: Path, lockstep: bool) -> float:
 def claims_s(out: Path, lockstep: bool) -> float:
     """Wall time of flying the claims' three figures (without writing docs)."""
     original = claims.fly_all
-    claims.fly_all = functools.partial(compare.fly_all, lockstep=64 if lockstep else 1)
+    claims.fly_all = functools.partial(compare.fly_all, lockstep=GROUP if lockstep else 1)
     try:
         t0 = time.perf_counter()
         for fly in (claims.fly_fig8, claims.fly_fig5, claims.fly_fig7):

@@ -923,7 +923,8 @@ def main_batch(args: argparse.Namespace) -> int:
         raise SweepError(f"--seeds {args.seeds}: must be at least 1")
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise SweepError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
-    lockstep = 1 if getattr(args, "no_lockstep", False) else getattr(args, "lockstep", 1)
+    lockstep = getattr(args, "lockstep", None)
+    lockstep = 1 if lockstep is None or getattr(args, "no_lockstep", False) else lockstep
     if lockstep < 1:
         raise SweepError(f"--lockstep {lockstep}: must be at least 1 (1 or --no-lockstep: every run on its own)")
     threads = getattr(args, "lockstep_threads", 1)

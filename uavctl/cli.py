@@ -292,9 +292,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--run-timeout", type=float, default=None, help="seconds per run before it is abandoned")
     b.add_argument("--no-recording", action="store_true")
     b.add_argument("--quiet", action="store_true")
-    b.add_argument("--lockstep", type=int, default=64, metavar="N",
-                   help="fly compatible runs in lockstep groups of at most N (docs/lockstep.md; default 64)")
-    b.add_argument("--no-lockstep", action="store_true", help="fly every run on its own")
+    b.add_argument("--lockstep", type=int, default=None, metavar="N",
+                   help="fly compatible runs in lockstep groups of at most N, e.g. 16 (docs/lockstep.md; default: off)")
+    b.add_argument("--no-lockstep", action="store_true", help="fly every run on its own (the default)")
     b.add_argument("--lockstep-threads", type=int, default=1, metavar="T",
                    help="MuJoCo threads per lockstep group (default 1: the workers share the cores)")
     b.set_defaults(func=cmd_batch)

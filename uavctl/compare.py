@@ -59,11 +59,11 @@ def _group(jobs: list[_Job]) -> list[dict[str, Any]]:
 
 
 def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimators: list[str], seeds: list[int],
-            out: Path, workers: int = 1, recording: bool = True, lockstep: int = 64) -> list[dict[str, Any]]:
+            out: Path, workers: int = 1, recording: bool = True, lockstep: int = 1) -> list[dict[str, Any]]:
     """Fly every (controller, estimator, seed) into out/<controller>-<estimator>-s<seed>; their results.
 
     `lockstep` > 1: built-in runs fly in lockstep groups of at most that many (uavctl.lockstep.plan), the
-    same results as one by one; 1: each run on its own.
+    same results as one by one; 1 (the default: docs/lockstep.md says why): each run on its own.
     """
     jobs = [
         _Job(scn, out / f"{c}-{e}-s{s}", c, e, s, str(scenario_file), recording)
