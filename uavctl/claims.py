@@ -252,8 +252,9 @@ def _fig8_table(data: dict[str, Any]) -> list[str]:
     m = data["fig8"]["metrics"]
     lines = ["| estimator | metric | PID | ADRC | LADRC | ADRC − PID [95 % CI] (p) | LADRC − PID [95 % CI] (p) |",
              "|---|---|---|---|---|---|---|"]
-    for key, e in m.items():
-        est, name = key.split(".")
+    # the estimators' and metrics' own order (the json is written with sorted keys)
+    for est, name in ((est, name) for est in FIG8_ESTIMATORS for name in FIG8_METRICS if f"{est}.{name}" in m):
+        e = m[f"{est}.{name}"]
         label, _, unit = FIG8_METRICS[name]
         lines.append(
             f"| {est} | {label} ({unit}) | {_ms(e['pid'])} | {_ms(e['adrc'])} | {_ms(e['ladrc'])} | "
