@@ -50,7 +50,7 @@ clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache
 
 # The fault campaign (scenarios/campaigns/faults.yaml): every interference kind x sensor x phase, PID and ADRC,
-# EKF and complementary, CAMPAIGN_SEEDS seeds (the file's 10; README's numbers: CAMPAIGN_SEEDS=2), then its report.
+# EKF and complementary, CAMPAIGN_SEEDS seeds (the file's 10, as for the README's numbers), then its report.
 CAMPAIGN_SEEDS ?= 10
 CAMPAIGN_WORKERS ?= 2
 campaign: $(STAMP)
