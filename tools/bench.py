@@ -30,6 +30,7 @@ from pathlib import Path
 
 import lockstep_doc  # tools/lockstep_doc.py
 import perf_doc  # tools/perf_doc.py (this script's folder is on the path when it runs)
+from machine import cpu_model
 
 from uavctl.atomic import write_json
 from uavctl.flight import Flight
@@ -38,17 +39,6 @@ from uavctl.plant import Plant
 from uavctl.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def cpu_model() -> str:
-    """The CPU's model name from /proc/cpuinfo ("unknown CPU" elsewhere)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text(encoding="utf-8").splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown CPU"
 
 
 def raw_rtf(model_path: str, sim_s: float) -> float:

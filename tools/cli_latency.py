@@ -18,23 +18,14 @@ import sys
 import time
 from pathlib import Path
 
+from machine import cpu_model  # tools/ is on sys.path when run
+
 ROOT = Path(__file__).resolve().parents[1]
 COMMANDS = {
     "--help": ["--help"],
     "check (one scenario)": ["check", "scenarios/paper_fig8_pitch_step.yaml"],
     "check (every scenario)": ["check", *sorted(str(p.relative_to(ROOT)) for p in (ROOT / "scenarios").glob("*.yaml"))],
 }
-
-
-def cpu_name() -> str:
-    """The CPU model from /proc/cpuinfo (Linux), else what platform knows."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def wall_times(argv: list[str], runs: int) -> list[float]:
@@ -56,7 +47,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.runs < 1:
         parser.error("--runs: must be >= 1")
-    print(f"CPU: {cpu_name()} ({os.cpu_count()} logical), Python {platform.python_version()}")
+    print(f"CPU: {cpu_model()} ({os.cpu_count()} logical), Python {platform.python_version()}")
     for name, argv in COMMANDS.items():
         t = wall_times(argv, args.runs)
         print(f"uavctl {name:24s} min {min(t):.3f} s  median {statistics.median(t):.3f} s  ({args.runs} runs)")

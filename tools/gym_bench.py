@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import re
 import statistics
 import sys
@@ -36,6 +35,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+
+from machine import cpu_model  # noqa: E402  (tools/ is on sys.path when run)
 
 import uavctl.gym  # noqa: E402, F401  (registers the ids)
 from uavctl.atomic import write_text  # noqa: E402
@@ -119,16 +120,6 @@ def raw_rate(control_hz: int, sim_s: float = 8.0) -> tuple[float, float]:
     return sim_s * control_hz / wall, sim_s / wall
 
 
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--control-hz", type=int, default=100)
@@ -151,7 +142,7 @@ def main() -> None:
         runs["async x2"].append(async_rate(hz, 2, steps))
     med = {k: (statistics.median(r[0] for r in v), statistics.median(r[1] for r in v)) for k, v in runs.items()}
     lines = [
-        f"uavctl.gym on {SCENARIO.name}, torque level at {hz} Hz, physics 1 kHz; {cpu_name()}, "
+        f"uavctl.gym on {SCENARIO.name}, torque level at {hz} Hz, physics 1 kHz; {cpu_model()}, "
         f"{os.cpu_count()} logical CPUs; median of {args.repeats} repeats; "
         f"1-min load average {load_before:.1f} before, {os.getloadavg()[0]:.1f} after",
     ]
