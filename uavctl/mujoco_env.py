@@ -14,6 +14,8 @@ from __future__ import annotations
 import os
 import warnings
 
+import numpy as np
+
 os.environ.setdefault("MUJOCO_GL", "disable")
 
 import mujoco  # after MUJOCO_GL is set
@@ -29,4 +31,18 @@ def _warn(message: str) -> None:
 
 mujoco.set_mju_user_warning(_warn)
 
-__all__ = ["MujocoWarning", "mujoco"]
+def principal_axes(model: mujoco.MjModel, body_id: int) -> np.ndarray:
+    """R (3x3) whose column i is the body's principal inertia axis i in body axes (MuJoCo's body_iquat)."""
+    rot = np.empty(9)
+    mujoco.mju_quat2Mat(rot, model.body_iquat[body_id])
+    return rot.reshape(3, 3)
+
+
+def body_inertia_diag(model: mujoco.MjModel, body_id: int) -> np.ndarray:
+    """(3,) kg·m², the diagonal Ixx, Iyy, Izz of the body's inertia about its CoM in body axes:
+    diag(R·diag(I_principal)·Rᵀ), MuJoCo storing the principal moments in the frame body_iquat."""
+    r = principal_axes(model, body_id)
+    return np.diag(r @ np.diag(model.body_inertia[body_id]) @ r.T).copy()
+
+
+__all__ = ["MujocoWarning", "body_inertia_diag", "mujoco", "principal_axes"]

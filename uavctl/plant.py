@@ -18,7 +18,7 @@ import numpy as np
 
 from uavctl import randomize
 from uavctl.messages import TrueState
-from uavctl.mujoco_env import mujoco
+from uavctl.mujoco_env import body_inertia_diag, mujoco
 from uavctl.randomize import ModelValues, PhysicalDraw
 from uavctl.rotations import quat_to_euler
 
@@ -138,11 +138,7 @@ class Plant:
         self.gravity = float(-m.opt.gravity[2])
         # nominal values (the model file's): what the controllers are told, also under randomization
         self.mass_kg = float(m.body_subtreemass[self.body_id])
-        # Inertia about the CoM in body axes: MuJoCo stores principal moments in the frame body_iquat.
-        rot = np.empty(9)
-        mujoco.mju_quat2Mat(rot, m.body_iquat[self.body_id])
-        rot = rot.reshape(3, 3)
-        self.inertia_b = np.diag(rot @ np.diag(m.body_inertia[self.body_id]) @ rot.T).copy()
+        self.inertia_b = body_inertia_diag(m, self.body_id)  # about the CoM, in body axes
         self.hover_thrust_n = self.mass_kg * self.gravity / len(ROTORS)
         self.rotor_ids = [m.actuator(n).id for n in ROTORS]
         self.rotor_max_n = float(m.actuator_ctrlrange[self.rotor_ids[0], 1])

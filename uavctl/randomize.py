@@ -264,28 +264,20 @@ class ModelValues:
     thrust_max_n: tuple[float, ...]
 
 
-def _principal_axes(model: mujoco.MjModel, body_id: int) -> np.ndarray:
-    """R (3x3) whose column i is principal axis i (MuJoCo's body_iquat) in body axes."""
-    w, x, y, z = (float(v) for v in model.body_iquat[body_id])
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
-
-
 def body_axis_of_moments(model: mujoco.MjModel, body_id: int) -> list[int]:
     """For each principal moment (MuJoCo's order), the body axis (0 x, 1 y, 2 z) its axis lies closest to."""
-    return [int(i) for i in np.argmax(np.abs(_principal_axes(model, body_id)), axis=0)]
+    from uavctl.mujoco_env import principal_axes  # here: the scenario loader imports this module
+
+    return [int(i) for i in np.argmax(np.abs(principal_axes(model, body_id)), axis=0)]
 
 
 def model_values(model: mujoco.MjModel, body_id: int, rotor_ids: list[int]) -> ModelValues:
     """The values now in `model`; the inertia as its diagonal in body axes (Ixx, Iyy, Izz about the CoM)."""
-    r = _principal_axes(model, body_id)
-    inertia_b = np.diag(r @ np.diag(model.body_inertia[body_id]) @ r.T)
+    from uavctl.mujoco_env import body_inertia_diag  # here: the scenario loader imports this module
+
     return ModelValues(
         float(model.body_mass[body_id]),
-        _vec3(inertia_b),
+        _vec3(body_inertia_diag(model, body_id)),
         tuple(float(model.actuator_dynprm[i, 0]) for i in rotor_ids),
         tuple(float(model.actuator_ctrlrange[i, 1]) for i in rotor_ids),
     )
