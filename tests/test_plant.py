@@ -150,3 +150,29 @@ def test_model_missing_a_sensor_names_it(tmp_path: Path):
     (tmp_path / "scene.xml").write_text((MODELS_DIR / "scene.xml").read_text())
     with pytest.raises(ModelError, match="sensor 'sonar'"):
         Plant(tmp_path / "scene.xml")
+
+
+def test_a_held_vehicle_off_its_nominal_mass_reads_rest_and_falls_once_released():
+    # The holding hand (Plant.reset) takes up thrust - weight: held, the accelerometer reads exactly the
+    # reaction to gravity; released, the 20 % heavier vehicle sinks at (T - m·g)/m with the nominal thrust.
+    from uavctl.randomize import PhysicalDraw
+
+    p = Plant(physical=PhysicalDraw(mass_factor=1.2))
+    p.reset(np.array([0.0, 0.0, 2.0]))
+    for _ in range(50):
+        p.step(2)
+        p.hold()
+        assert p.specific_force_b == pytest.approx([0.0, 0.0, p.gravity], abs=1e-9)
+    p.hold(last=True)
+    assert not p.data.qfrc_applied.any()
+    p.step(1)
+    p.step(1)  # the sensors of the first free step
+    assert p.specific_force_b[2] - p.gravity == pytest.approx((1.0 / 1.2 - 1.0) * p.gravity, rel=1e-3)
+
+
+def test_the_nominal_vehicle_needs_no_hand():
+    p = Plant()
+    p.reset(np.array([0.0, 0.0, 2.0]))
+    assert not p.data.qfrc_applied.any()
+    p.reset(on_ground=True)
+    assert not p.data.qfrc_applied.any()

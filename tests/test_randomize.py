@@ -33,7 +33,7 @@ from uavctl.randomize import (
     truncated_normals,
 )
 from uavctl.runner import run_to_dir
-from uavctl.scenario import ScenarioError, scenario_from_dict
+from uavctl.scenario import ScenarioError, load_scenario, scenario_from_dict
 from uavctl.sensors import BaroConfig, ImuConfig, SensorsConfig, SensorSuite
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -331,3 +331,16 @@ def test_paired_seeds_see_the_same_vehicle():
     scn = scenario_from_dict({**SHORT, "randomize": FULL})
     a, b = Flight(scn, "pid", None, 9), Flight(scn, "adrc", None, 9)
     assert a.physical == b.physical and a.physical != Flight(scn, "pid", None, 10).physical
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_a_mass_draw_alone_raises_no_accelerometer_alarm(seed):
+    # These seeds' mass draws (1.42 and 1.78 kg) made the EKF isolate its accelerometer about 1 s after the
+    # hold, when the held vehicle was let accelerate within each step (the alignment learnt (T - m·g)/m as a
+    # bias); held by a hand (Plant.reset) the at-rest alignment sees rest, and nothing is isolated.
+    mass_only = {"randomize": {"mass": {"dist": "normal", "sd_frac": 0.10}}}
+    scn = load_scenario(ROOT / "scenarios" / "randomized_hover.yaml", mass_only)
+    log = Flight(scn, "pid", "ekf", seed).run()
+    assert log.outcome == "ok"
+    assert abs(log.physical["mass_kg"] / 1.5 - 1.0) > 0.04
+    assert [e for e in log.health_events if e.state == "isolated"] == []

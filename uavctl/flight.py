@@ -139,6 +139,8 @@ class Flight:
             raise RuntimeError("a Flight flies once: make a new one")
         scn, plant, s = self.scn, self.plant, self.schedule
         v = scn.vehicle
+        if s.hold_ticks < s.base:  # never held (the loop holds after each step of the hold): no hand
+            plant.release()
         bus = self.bus = Bus()
         self.navigation = nav = Navigation(
             bus,
@@ -225,7 +227,7 @@ class Flight:
                 step_physics(step)
                 k += step
                 if k <= hold:
-                    hold_still()
+                    hold_still(k + base > hold)  # the last hold lets go
         except PluginError as exc:
             self.plugin_failed(exc, k)
         self.k = k

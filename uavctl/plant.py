@@ -212,17 +212,35 @@ class Plant:
         self.push(np.zeros(3), np.zeros(3))
         self.set_payload(0.0)
         mujoco.mj_forward(m, d)
+        if not on_ground:
+            # The holding hand: in the air the nominal hover thrust balances the weight only if the mass is
+            # the nominal one (a randomized or loaded vehicle is heavier or lighter), and an unbalanced held
+            # vehicle would accelerate within each step, so its accelerometer would read an acceleration
+            # that never happens and the at-rest alignment would learn it as a bias. The hand supplies the
+            # reaction: the generalized force −qfrc_smooth (at rest qacc = M⁻¹·qfrc_smooth, so qacc = 0;
+            # it is constant while held: pose, thrust and the still air do not change). Zero (bit for bit)
+            # for the nominal vehicle. On the ground the contact holds the vehicle.
+            d.qfrc_applied[:] = -d.qfrc_smooth
+            mujoco.mj_forward(m, d)
         self._last_vz = 0.0
         self._start_qpos = d.qpos.copy()
 
-    def hold(self) -> None:
+    def hold(self, last: bool = False) -> None:
         """Pin the vehicle at its start pose, at rest (held on the stand while the estimators align).
 
         Called after each step of the hold phase: the next step's sensors then see the vehicle still,
-        with whatever thrust it has (hover thrust in the air, motors off on the ground).
+        with whatever thrust it has (hover thrust in the air, motors off on the ground), the hand of
+        `reset` taking up any difference from the weight. `last`: the hold ends here, and the hand lets
+        go (`release`) before the first free step.
         """
         self.data.qpos[:] = self._start_qpos
         self.data.qvel[:] = 0.0
+        if last:
+            self.release()
+
+    def release(self) -> None:
+        """Take the holding hand's force (`reset`) off the vehicle."""
+        self.data.qfrc_applied[:] = 0.0
 
     def rest_height_m(self) -> float:
         """z of the body origin when the vehicle stands level on flat ground at z = 0."""

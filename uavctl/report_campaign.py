@@ -21,6 +21,9 @@ CASE_PREFIX = "case "
 # the IMU gap and the frozen accelerometer are flown through (uavctl/stages/control.py, uavctl/control/height.py).
 EXCLUDED: dict[str, str] = {}
 NO_FAULT = "none/none"
+# The no-fault cells: kind "none", on the nominal vehicle (none/none) or on vehicles drawn per flight
+# (none/randomized: mass, inertia, motor lag, thrust limits, sensor biases, wind; uavctl/randomize.py).
+NO_FAULT_KIND = "none"
 SENSORS = ("accel", "imu", "baro", "rtk", "ultrasonic")
 LATENCY = "metrics.fdi.windows[0].detection_latency_s"
 
@@ -70,9 +73,10 @@ def summarize(batch_dir: Path) -> dict[str, Any]:
             },
             "not_ok": sorted(c["failed"])[:12],
         }
-    quiet = [r for r in rows if _cell(r) == NO_FAULT and r["estimator"] == "ekf" and "metrics.fdi.false_alarms" in r]
+    quiet = [r for r in rows if _is_no_fault(_cell(r)) and r["estimator"] == "ekf" and "metrics.fdi.false_alarms" in r]
     nees = [r["metrics.fdi.nees_inside_95"] for r in quiet if r.get("metrics.fdi.nees_inside_95") is not None]
     out["no_fault"] = {
+        "cells": sorted({_cell(r) for r in quiet}),
         "flights": len(quiet),
         "false_alarms": int(sum(r.get("metrics.fdi.false_alarms") or 0 for r in quiet)),
         "nees_inside_95_mean": round(float(np.mean(nees)), 3) if nees else None,
@@ -80,6 +84,18 @@ def summarize(batch_dir: Path) -> dict[str, Any]:
         "nees_inside_95_below_0_9": int(sum(x < 0.9 for x in nees)),
     }
     return out
+
+
+def _is_no_fault(cell: str) -> bool:
+    return cell.split("/")[0] == NO_FAULT_KIND
+
+
+def _rows(cells: dict[str, Any]) -> list[tuple[str, dict[str, str]]]:
+    """The matrix's rows: (label, {sensor: cell}); a kind per row, and each no-fault cell a row of its own
+    with its count in the first column (it has no sensor)."""
+    kinds = sorted({c.split("/")[0] for c in cells if not _is_no_fault(c)})
+    rows = [(c if c != NO_FAULT else NO_FAULT_KIND, {SENSORS[0]: c}) for c in sorted(cells) if _is_no_fault(c)]
+    return rows + [(k, {s: f"{k}/{s}" for s in SENSORS}) for k in kinds]
 
 
 def _fraction(ok_n: list[int] | None) -> float:
@@ -95,14 +111,14 @@ def fig_survival(panels: dict[str, dict[str, Any]], path: Path) -> Path:
 
     from uavctl.atomic import atomic_path
 
-    kinds = sorted({c.split("/")[0] for p in panels.values() for c in p["summary"]["cells"]})
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 0.45 * len(kinds) + 1.6), squeeze=False)
+    rows = _rows({c: None for p in panels.values() for c in p["summary"]["cells"]})
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 0.45 * len(rows) + 1.6), squeeze=False)
     for ax, (title, p) in zip(axes[0], panels.items(), strict=True):
         cells = p["summary"]["cells"]
-        m = np.full((len(kinds), len(SENSORS)), np.nan)
-        for i, k in enumerate(kinds):
+        m = np.full((len(rows), len(SENSORS)), np.nan)
+        for i, (_, names) in enumerate(rows):
             for j, s in enumerate(SENSORS):
-                cell = cells.get(f"{k}/{s}") or (cells.get(NO_FAULT) if k == "none" and s == SENSORS[0] else None)
+                cell = cells.get(names.get(s, ""))
                 if cell:
                     m[i, j] = _fraction(cell["survival"].get(p["estimator"]))
                     n = cell["survival"].get(p["estimator"], [0, 0])
@@ -110,7 +126,7 @@ def fig_survival(panels: dict[str, dict[str, Any]], path: Path) -> Path:
                         ax.text(j, i, f"{n[0]}/{n[1]}", ha="center", va="center", fontsize=7)
         ax.imshow(m, vmin=0.0, vmax=1.0, cmap="RdYlGn", aspect="auto")
         ax.set_xticks(range(len(SENSORS)), SENSORS, rotation=30, fontsize=8)
-        ax.set_yticks(range(len(kinds)), kinds, fontsize=8)
+        ax.set_yticks(range(len(rows)), [label for label, _ in rows], fontsize=8)
         ax.set_title(title, fontsize=9)
     fig.suptitle("Fault campaign: flights ok / flown (colour: fraction ok)", fontsize=10)
     fig.tight_layout()
@@ -137,7 +153,8 @@ def markdown(after: dict[str, Any], before: dict[str, Any] | None = None) -> lis
         row = [name, *prior, _ok(s.get("ekf")), _ok(s.get("complementary")), f"{d['detected']}/{d['flights']}", lat]
         lines.append("| " + " | ".join(row) + " |")
     nf = after["no_fault"]
-    lines += ["", f"No-fault flights (EKF): {nf['flights']}, false alarms (isolations): {nf['false_alarms']}; "
+    lines += ["", f"No-fault flights (EKF, cells {', '.join(nf.get('cells', [NO_FAULT]))}): {nf['flights']}, "
+              f"false alarms (isolations): {nf['false_alarms']}; "
               f"fraction of steps with the (z, vz) NEES inside the 95 % χ²(2) band: mean {nf['nees_inside_95_mean']}, "
               f"lowest flight {nf['nees_inside_95_min']}, {nf.get('nees_inside_95_below_0_9', '-')} flights below 0.9 "
               "(the per-flight fraction of a filter consistent by construction scatters as widely: "

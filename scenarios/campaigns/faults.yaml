@@ -5,6 +5,7 @@
 # The phase sets what the vehicle does during the fault (scenarios/campaigns/phases/*.yaml): hover at 3 m,
 # climb 2 -> 5.2 m, descent 6 -> 2.8 m, cruise toward a waypoint 40 m away at 3 m. The onset is the phase's
 # start (2 s); one onset per phase keeps `make campaign` near 20 min on 2 workers (see README).
+# none/randomized flies no fault on vehicles drawn per flight (mass, inertia, motor lag, thrust limits, biases, wind).
 # spoof on baro, ultrasonic and accel is the same as a bias ramp there and is flown only on rtk, where it
 # also walks the horizontal position. `case` labels each cell for the report (uavctl/report_campaign.py).
 name: faults
@@ -17,6 +18,17 @@ recording: false
 run_timeout_s: 300
 cases:
   - {description: 'case none/none', interference: []}
+  # no fault, on a vehicle drawn per flight (the spreads of scenarios/randomized_hover.yaml; the controllers and
+  # the estimators are told the nominal vehicle): the EKF must not isolate a sensor for the model's error
+  - description: 'case none/randomized'
+    interference: []
+    randomize:
+      mass: {dist: normal, sd_frac: 0.10}
+      inertia: {dist: uniform, low_frac: -0.2, high_frac: 0.2}
+      motor_tau: {dist: uniform, low_s: 0.02, high_s: 0.06}
+      thrust_max: {dist: normal, sd_frac: 0.05}
+      sensor_bias: {accel_sd_mps2: 0.05, gyro_sd_rads: 0.002, baro_sd_m: 0.5}
+      wind: {mean_sd_mps: 1.5}
   - {description: 'case dropout/imu', interference: [{kind: dropout, target: imu, start_s: 2.0, duration_s: 0.3}]}
   - {description: 'case delay/imu', interference: [{kind: delay, target: imu, start_s: 2.0, duration_s: 4.0, extra_s: 0.02}]}
   - {description: 'case noise/accel', interference: [{kind: noise, target: accel, start_s: 2.0, duration_s: 4.0, factor: 5.0}]}

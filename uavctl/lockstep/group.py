@@ -116,8 +116,9 @@ class LockstepGroup:
             physics.step(ids, step)
             k += step
             if k <= hold:
+                last = k + base > hold  # the last hold lets go
                 for i in active:
-                    flights[i].plant.hold()
+                    flights[i].plant.hold(last)
 
     def _ids(self, active: list[int]) -> np.ndarray | None:
         """The simulations to step: None for all of them (the cheaper call), else their indices."""

@@ -46,7 +46,7 @@ class RowPlant(Plant):
         acc_adr, gyro_adr = adr["accel"][0], adr["gyro"][0]
         self._imu_view = sd[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
         self._ctrl, self._act = physics.ctrl[i], physics.act[i]
-        self._qpos, self._qvel = physics.qpos[i], physics.qvel[i]
+        self._qpos, self._qvel, self._qfrc = physics.qpos[i], physics.qvel[i], physics.qfrc[i]
         self._xfrc = physics.xfrc[i]
         self._ncon = physics.ncon[i : i + 1]
         self._time = physics.time[i : i + 1]
@@ -56,12 +56,20 @@ class RowPlant(Plant):
             raise RuntimeError("a lockstep plant is stepped by its group's batch")
         super().step(n)
 
-    def hold(self) -> None:
+    def hold(self, last: bool = False) -> None:
         if self._physics is None:
-            super().hold()
+            super().hold(last)
             return
         self._qpos[:] = self._start_qpos
         self._qvel[:] = 0.0
+        if last:
+            self.release()
+
+    def release(self) -> None:
+        if self._physics is None:
+            super().release()
+            return
+        self._qfrc[:] = 0.0
 
     def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None:
         if self._physics is None:
@@ -92,7 +100,8 @@ class BatchPhysics:
         b = self.batch = mj_batch.Batch(base, nsim=len(plants), nthread=nthread, persistent=True)
         b.set_models([p.model for p in plants])
         self.qpos, self.qvel, self.ctrl, self.act = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("act")
-        self.xfrc, self.time, self.ncon = b.bind("xfrc_applied"), b.bind("time"), b.bind("ncon")
+        self.xfrc, self.qfrc = b.bind("xfrc_applied"), b.bind("qfrc_applied")
+        self.time, self.ncon = b.bind("time"), b.bind("ncon")
         self.sensordata = b.bind("sensordata")
         self._scratch = mujoco.MjData(base)
         for i, p in enumerate(plants):
