@@ -4,20 +4,26 @@ from __future__ import annotations
 
 import json
 import struct
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from pyulog import ULog
 
-from uavctl.replay import ReplayError, format_table, px4_settled_from, run_replay
+from uavctl.estimation import EkfConfig
+from uavctl.replay import PX4_NOISE_PARAMS, ReplayError, format_table, px4_noise, px4_settled_from, run_replay
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
+import replay_numbers
 
 LOG = Path(__file__).resolve().parent / "data" / "px4_bench_fmuv4pro.ulg"  # with its source and licence
+PARAMS = {k: ULog(str(LOG)).initial_parameters[k] for k in PX4_NOISE_PARAMS}  # the log's EKF2 sensor noise
 
 
-def write_ulog(path: Path, topics: dict[str, dict[str, np.ndarray]]) -> None:
-    """A minimal ULog (header, formats, subscriptions, data): each topic's `timestamp` (µs) as
-    uint64_t, 1-D fields as float, (N, k) fields as float[k]."""
+def write_ulog(path: Path, topics: dict[str, dict[str, np.ndarray]], params: dict[str, float] | None = None) -> None:
+    """A minimal ULog (header, formats, float parameters, subscriptions, data): each topic's `timestamp` (µs)
+    as uint64_t, 1-D fields as float, (N, k) fields as float[k]."""
     out = bytearray(b"ULog\x01\x12\x35\x01" + struct.pack("<Q", 0))
     for name, fields in topics.items():  # the definitions section: every format first
         spec = "".join(
@@ -27,6 +33,10 @@ def write_ulog(path: Path, topics: dict[str, dict[str, np.ndarray]]) -> None:
         )
         fmt = f"{name}:uint64_t timestamp;{spec}".encode()
         out += struct.pack("<HB", len(fmt), ord("F")) + fmt
+    for key, value in (params or {}).items():  # then the initial parameters
+        k = f"float {key}".encode()
+        body = struct.pack("<B", len(k)) + k + struct.pack("<f", value)
+        out += struct.pack("<HB", len(body), ord("P")) + body
     rows = []
     for msg_id, (name, fields) in enumerate(topics.items()):
         sub = struct.pack("<BH", 0, msg_id) + name.encode()
@@ -81,13 +91,40 @@ def test_real_log_against_px4_ekf2(real) -> None:
     assert s["raw_baro"].height_std_m == pytest.approx(0.286, abs=0.005)
     assert s["px4_ekf2"].height_std_m == pytest.approx(0.035, abs=0.003)
     assert s["px4_ekf2"].vz_std_mps == pytest.approx(0.021, abs=0.002)
-    # Our EKF with the simulation defaults (measured: 0.036 m and 0.018 m/s): its vertical speed spreads less
-    # than PX4's; its height 3 % more (counted from 1 s, while PX4 still converges, it was 0.038 vs 0.043 m)
+    # Our EKF runs with PX4's sensor noise from the log's parameters, and with the flights' defaults beside it
+    assert real.noise.source == "px4 parameters" and real.noise.baro_sigma_m == pytest.approx(2.0)
+    assert set(s) == {"raw_baro", "ekf", "ekf_defaults", "complementary", "px4_ekf2"}
+    # Both smooth the barometer, and their vertical speed spreads less than PX4's (their height's spread is
+    # compared with PX4's in the README block, test_readme_block_is_the_replay's)
+    for name in ("ekf", "ekf_defaults", "complementary"):
+        assert s[name].height_std_m < s["raw_baro"].height_std_m / 5
     assert s["ekf"].vz_std_mps <= s["px4_ekf2"].vz_std_mps
-    assert s["ekf"].height_std_m == pytest.approx(0.036, abs=0.002)
-    assert s["ekf"].height_std_m < s["raw_baro"].height_std_m / 5
-    # The complementary filter (τ = 5 s) also smooths the barometer
-    assert s["complementary"].height_std_m < s["raw_baro"].height_std_m / 5
+    assert s["ekf_defaults"].vz_std_mps <= s["px4_ekf2"].vz_std_mps
+    # our accelerometer bias is still being learned in the compared part (the README block's explanation)
+    b3 = real.series["ekf/accel_bias_std"][1]
+    assert np.all(np.isfinite(b3)) and b3[-1] < b3[int(real.compare_from_s * 100)]
+
+
+def test_readme_block_is_the_replay(real) -> None:
+    text = replay_numbers.README.read_text(encoding="utf-8")
+    assert replay_numbers.read_block(text) == replay_numbers.render(real), (
+        "README.md's replay block is stale: run python tools/replay_numbers.py --write"
+    )
+
+
+def test_px4_noise_is_converted_to_our_filter() -> None:
+    params = {"EKF2_BARO_NOISE": 3.5, "EKF2_ACC_NOISE": 0.35, "EKF2_ACC_B_NOISE": 0.003}
+    old = px4_noise(params)  # no EKF2_PREDICT_US: PX4's 12 ms prediction period
+    assert old is not None and old.source == "px4 parameters" and old.baro_sigma_m == 3.5
+    # the same white acceleration noise density: 0.35² · 0.012 s = σ² · 0.01 s
+    assert old.ekf.accel_noise_mps2**2 * 0.01 == pytest.approx(0.35**2 * 0.012)
+    assert old.ekf.accel_bias_rw == pytest.approx(0.003 * 0.012**0.5)
+    new = px4_noise({**params, "EKF2_PREDICT_US": 10000})
+    assert new is not None and new.ekf.accel_noise_mps2 == pytest.approx(0.35)
+    assert new.px4_params["EKF2_PREDICT_US"] == 10000
+    # the rest of the EKF keeps its defaults; a log missing one of the three has no PX4 noise to give
+    assert new.ekf.jerk_psd == EkfConfig().jerk_psd and new.ekf.align_s == EkfConfig().align_s
+    assert px4_noise({"EKF2_BARO_NOISE": 2.0, "EKF2_ACC_NOISE": 0.35}) is None
 
 
 def test_real_log_outputs(real) -> None:
@@ -96,6 +133,9 @@ def test_real_log_outputs(real) -> None:
     doc = json.loads(real.json_path.read_text())
     assert doc["stats"]["ekf"]["height_std_m"] == real.stats["ekf"].height_std_m
     assert doc["ekf_config"]["gate_sigma"] == 5.0
+    assert doc["noise_source"] == "px4 parameters" and doc["baro_sigma_m"] == pytest.approx(2.0)
+    assert doc["ekf_config"]["accel_noise_mps2"] == real.noise.ekf.accel_noise_mps2
+    assert doc["ekf_defaults_config"] == EkfConfig().model_dump() and set(doc["px4_noise_params"]) == set(PARAMS)
     assert not list(real.json_path.parent.glob("*.tmp"))
     entities = {ch.entity_path for ch in RrdReader(real.rrd_path).stream() if not ch.is_static}
     assert {
@@ -106,7 +146,7 @@ def test_real_log_outputs(real) -> None:
     assert real.png_path is not None and real.png_path.stat().st_size > 10_000
     assert doc["px4_settled"] is True and doc["warnings"] == []
     table = format_table(real)
-    for name in ("raw_baro", "ekf", "complementary", "px4_ekf2"):
+    for name in ("raw_baro", "ekf", "ekf_defaults", "complementary", "px4_ekf2", "EKF2_BARO_NOISE"):
         assert name in table
     assert f"{real.stats['ekf'].height_std_m:.3f} m" in table
 
@@ -114,7 +154,7 @@ def test_real_log_outputs(real) -> None:
 def test_newer_layouts_give_the_same_answer(tmp_path: Path, real) -> None:
     topics = real_topics()
     # vehicle_air_data.baro_alt_meter (PX4 >= 1.9): the same samples, the same estimates
-    write_ulog(tmp_path / "air.ulg", topics)
+    write_ulog(tmp_path / "air.ulg", topics, PARAMS)
     air = run_replay(tmp_path / "air.ulg", None)
     assert air.baro_topic == "vehicle_air_data.baro_alt_meter"
     assert air.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=1e-6)
@@ -126,18 +166,20 @@ def test_newer_layouts_give_the_same_answer(tmp_path: Path, real) -> None:
         "pressure": p,
         "temperature": np.full(len(p), 25.0),
     }
-    write_ulog(tmp_path / "baro.ulg", topics)
+    write_ulog(tmp_path / "baro.ulg", topics, PARAMS)
     pres = run_replay(tmp_path / "baro.ulg", None)
     assert pres.baro_topic == "sensor_baro.pressure"
     assert pres.stats["raw_baro"].height_std_m == pytest.approx(real.stats["raw_baro"].height_std_m, rel=1e-3)
     assert pres.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=1e-2)
     # Without vehicle_attitude our AHRS on the log's gyro gives the tilt
     topics.pop("vehicle_attitude")
-    write_ulog(tmp_path / "ahrs.ulg", topics)
+    write_ulog(tmp_path / "ahrs.ulg", topics)  # and without PX4's parameters: the flights' defaults only
     ahrs = run_replay(tmp_path / "ahrs.ulg", None)
     assert ahrs.attitude_source == "ahrs"
-    assert ahrs.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf"].height_std_m, rel=0.1)
-    assert ahrs.stats["ekf"].vz_std_mps == pytest.approx(real.stats["ekf"].vz_std_mps, rel=0.1)
+    assert ahrs.noise.source == "defaults" and "ekf_defaults" not in ahrs.stats
+    assert "the simulated flights' defaults" in format_table(ahrs)
+    assert ahrs.stats["ekf"].height_std_m == pytest.approx(real.stats["ekf_defaults"].height_std_m, rel=0.1)
+    assert ahrs.stats["ekf"].vz_std_mps == pytest.approx(real.stats["ekf_defaults"].vz_std_mps, rel=0.1)
 
 
 def _imu(n: int = 50) -> dict[str, np.ndarray]:

@@ -3,10 +3,16 @@
 The log's accelerometer (FRD specific force) is rotated to the world with the log's own attitude
 (`vehicle_attitude`, NED) when it has one, else with our AHRS run on the log's gyro (FRD turned
 into FLU); its barometer comes from `sensor_combined.baro_alt_meter` (older PX4) or
-`vehicle_air_data.baro_alt_meter` / `sensor_baro` (newer). Both estimators run with the default
-parameters used for simulated flights, at the 100 Hz estimator rate. On a bench log the vehicle is
-still, so the spread (std, peak-to-peak) of the height and vertical speed is the estimate's error;
-PX4 EKF2's `vehicle_local_position` from the same sensors is the reference.
+`vehicle_air_data.baro_alt_meter` / `sensor_baro` (newer). The estimators run at the 100 Hz estimator
+rate. On a bench log the vehicle is still, so the spread (std, peak-to-peak) of the height and vertical
+speed is the estimate's error; PX4 EKF2's `vehicle_local_position` from the same sensors is the reference.
+
+Sensor noise: a fair comparison of two filters gives both the same sensor noise assumptions. The ULog
+carries the parameters PX4 EKF2 ran with, so our EKF ("ekf") is given PX4's barometer, accelerometer and
+accelerometer-bias noise (EKF2_BARO_NOISE, EKF2_ACC_NOISE, EKF2_ACC_B_NOISE, converted to our filter's
+terms by `px4_noise`); everything else (the jerk model, gates, the 1 s at-rest alignment) is the EKF's
+own default. The EKF as simulated flights run it ("ekf_defaults": EkfConfig defaults, barometer
+sigma BARO_SIGMA_M) runs beside it. A log without those parameters is replayed with the defaults only.
 
 The spread is compared only where PX4's own estimate has settled (its 2 s running mean stays within
 SETTLED_M of its final value to the end of the log): before that PX4 is still converging, and a spread
@@ -18,6 +24,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -25,6 +32,7 @@ import numpy as np
 
 from uavctl.atomic import atomic_path, write_text
 from uavctl.estimation import Ahrs, AhrsConfig, ComplementaryConfig, EkfConfig, make_altitude_estimator
+from uavctl.estimation.altitude_ekf import B3, AltitudeEkf
 from uavctl.estimation.heights import BARO_SIGMA_M, from_baro
 from uavctl.messages import BaroSample, ImuSample
 from uavctl.sensors import isa_altitude_m
@@ -35,6 +43,9 @@ SETTLED_M = 0.1  # m, PX4's height is settled once its 2 s running mean stays th
 SETTLE_WINDOW_S = 2.0  # s, the running mean's window
 MIN_COMPARE_S = 5.0  # s, the shortest settled stretch worth comparing
 EARLY_END_S = 1.0  # s, a topic that ends this long before the accelerometer's does ends early
+PX4_PREDICT_S = 0.012  # s, PX4 EKF2's prediction period if the log has no EKF2_PREDICT_US (PX4 <= 1.11:
+# ecl's FILTER_UPDATE_PERIOD_MS = 12, three 4 ms IMU samples per prediction on this log's board)
+PX4_NOISE_PARAMS = ("EKF2_BARO_NOISE", "EKF2_ACC_NOISE", "EKF2_ACC_B_NOISE")
 GRAVITY = 9.81  # m/s^2, as the simulation; the filters' accelerometer bias absorbs the local value
 _ACC = [f"accelerometer_m_s2[{i}]" for i in range(3)]
 _GYRO = [f"gyro_rad[{i}]" for i in range(3)]
@@ -43,6 +54,43 @@ _TOPICS = ["sensor_combined", "vehicle_air_data", "sensor_baro", "vehicle_attitu
 
 class ReplayError(ValueError):
     """The log cannot be replayed (unreadable, or the needed topics are missing)."""
+
+
+@dataclass(frozen=True)
+class ReplayNoise:
+    """The sensor noise our EKF is given in the replay, and where it came from."""
+
+    source: str  # "px4 parameters" (the log's EKF2_* noise) or "defaults" (the simulated flights')
+    baro_sigma_m: float  # m, 1-sigma of a barometer sample
+    ekf: EkfConfig
+    px4_params: dict[str, float] = field(default_factory=dict)  # the EKF2_* values it was converted from
+
+
+DEFAULT_NOISE = ReplayNoise("defaults", BARO_SIGMA_M, EkfConfig())
+
+
+def px4_noise(params: Mapping[str, float]) -> ReplayNoise | None:
+    """PX4 EKF2's sensor noise from a log's parameters, in our EKF's terms; None if the log lacks one of them.
+
+    PX4 EKF2 predicts with the accelerometer as its input every dt = EKF2_PREDICT_US (PX4_PREDICT_S
+    before that parameter existed) and, per prediction (ecl covariance.cpp):
+    - adds (dt·EKF2_ACC_NOISE)² to the velocity variance: white acceleration noise of spectral density
+      N = EKF2_ACC_NOISE²·dt. Our EKF fuses the mean acceleration over one 1/ESTIMATOR_RATE_HZ step as a
+      measurement; the mean of that white noise over the step has σ² = N·ESTIMATOR_RATE_HZ, so
+      accel_noise_mps2 = EKF2_ACC_NOISE·sqrt(dt·ESTIMATOR_RATE_HZ);
+    - adds (dt²·EKF2_ACC_B_NOISE)² to its delta-velocity bias variance, i.e. (dt·EKF2_ACC_B_NOISE)² to the
+      acceleration bias variance: a random walk of density EKF2_ACC_B_NOISE·sqrt(dt), our accel_bias_rw;
+    and fuses each barometer height with R = EKF2_BARO_NOISE², our barometer sigma.
+    """
+    if any(k not in params for k in PX4_NOISE_PARAMS):
+        return None
+    dt = params["EKF2_PREDICT_US"] * 1e-6 if "EKF2_PREDICT_US" in params else PX4_PREDICT_S
+    used = {k: float(params[k]) for k in (*PX4_NOISE_PARAMS, "EKF2_PREDICT_US") if k in params}
+    ekf = EkfConfig(
+        accel_noise_mps2=used["EKF2_ACC_NOISE"] * math.sqrt(dt * ESTIMATOR_RATE_HZ),
+        accel_bias_rw=used["EKF2_ACC_B_NOISE"] * math.sqrt(dt),
+    )
+    return ReplayNoise("px4 parameters", used["EKF2_BARO_NOISE"], ekf, used)
 
 
 @dataclass(frozen=True)
@@ -63,9 +111,11 @@ class ReplayResult:
     baro_topic: str  # where the barometer came from
     attitude_source: str  # "vehicle_attitude" (the log's) or "ahrs" (ours, on the log's gyro)
     duration_s: float
-    stats: dict[str, SeriesStats]  # raw_baro, ekf, complementary, px4_ekf2 (if logged)
+    log_start_s: float  # s, the flight controller's clock (since boot) at the log's first accelerometer sample
+    stats: dict[str, SeriesStats]  # raw_baro, ekf, ekf_defaults (with the log's noise), complementary, px4_ekf2
     series: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False)  # name -> (t_s, values)
     compare_from_s: float = SKIP_S  # s after the log's start from which the spreads are taken
+    noise: ReplayNoise = DEFAULT_NOISE  # the sensor noise "ekf" was given
     px4_settled: bool | None = None  # None: the log has no PX4 estimate
     warnings: tuple[str, ...] = ()
     json_path: Path | None = None
@@ -86,6 +136,7 @@ class _LogData:
     px4_t: np.ndarray | None
     px4_height: np.ndarray | None  # m, up
     px4_vz: np.ndarray | None  # m/s, up
+    params: dict[str, float]  # the log's initial parameters
 
 
 def _read(log_path: Path) -> _LogData:
@@ -157,7 +208,7 @@ def _read(log_path: Path) -> _LogData:
     if lp is not None and "z" in lp and "vz" in lp:
         px4 = (lp["timestamp"] * 1e-6, -lp["z"].astype(float), -lp["vz"].astype(float))
     return _LogData(imu_t, acc, gyro, np.asarray(baro_t, float), np.asarray(baro_m, float), baro_topic,
-                    att_t, att_q, *px4)  # fmt: skip
+                    att_t, att_q, *px4, dict(ulog.initial_parameters))  # fmt: skip
 
 
 def _accel_up_from_log_attitude(d: _LogData) -> np.ndarray:
@@ -216,22 +267,29 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
     acc_cum = np.concatenate(([0.0], np.cumsum(accel_up)))
     baro_t, baro_m = d.baro_t.tolist(), d.baro_m.tolist()
 
-    # the flight's estimators with their defaults, fed the same way as in flight (uavctl/stages/navigation.py)
-    ekf, cf = make_altitude_estimator("ekf"), make_altitude_estimator("complementary")
+    # fed the same way as in flight (uavctl/stages/navigation.py); name -> (estimator, barometer sigma)
+    noise = px4_noise(d.params) or DEFAULT_NOISE
+    filters = {"ekf": (make_altitude_estimator("ekf", noise.ekf), noise.baro_sigma_m)}
+    if noise is not DEFAULT_NOISE:
+        filters["ekf_defaults"] = (make_altitude_estimator("ekf"), BARO_SIGMA_M)
+    filters["complementary"] = (make_altitude_estimator("complementary"), BARO_SIGMA_M)
     z0 = float(d.baro_m[0])
-    ekf.reset(z0)
-    cf.reset(z0)
-    out = np.empty((n_steps, 6))
+    for est, _ in filters.values():
+        est.reset(z0)
+    out = {name: np.empty((n_steps, 4)) for name in filters}  # z, vz, z_std, vz_std per step
+    ekf = filters["ekf"][0]
+    b3_std = np.full(n_steps, np.nan)  # m/s^2, 1-sigma of our EKF's accelerometer bias (state b3)
     a_lo = int(np.searchsorted(d.imu_t, t0, side="right"))
     b_lo = int(np.searchsorted(d.baro_t, t0, side="right"))
     for k in range(n_steps):
         a_hi, b_hi = int(acc_idx[k]), int(baro_idx[k])
         acc = (acc_cum[a_hi] - acc_cum[a_lo]) / (a_hi - a_lo) if a_hi > a_lo else None
-        heights = [from_baro(BaroSample(baro_t[j], baro_m[j])) for j in range(b_lo, b_hi)]
         t = float(step_t[k])
-        e = ekf.step(t, acc, heights)
-        c = cf.step(t, acc, heights)
-        out[k] = (e.z_m, e.vz_mps, c.z_m, c.vz_mps, e.z_std_m, e.vz_std_mps)
+        for name, (est, sigma) in filters.items():
+            e = est.step(t, acc, [from_baro(BaroSample(baro_t[j], baro_m[j]), sigma) for j in range(b_lo, b_hi)])
+            out[name][k] = (e.z_m, e.vz_mps, e.z_std_m, e.vz_std_mps)
+        if isinstance(ekf, AltitudeEkf):  # (a plug-in registered as "ekf" may not have its covariance)
+            b3_std[k] = math.sqrt(ekf.covariance[B3, B3])
         a_lo, b_lo = a_hi, b_hi
 
     t_from = t0 + SKIP_S
@@ -248,20 +306,13 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
                 f"{SETTLED_M:g} m until less than {MIN_COMPARE_S:g} s before the end): the spreads below include "
                 "its convergence and are not a comparison"
             )
-    series: dict[str, tuple[np.ndarray, np.ndarray]] = {
-        "raw_baro/height": (d.baro_t, d.baro_m),
-        "ekf/height": (step_t, out[:, 0]),
-        "ekf/vz": (step_t, out[:, 1]),
-        "complementary/height": (step_t, out[:, 2]),
-        "complementary/vz": (step_t, out[:, 3]),
-        "ekf/height_std": (step_t, out[:, 4]),
-        "ekf/vz_std": (step_t, out[:, 5]),
-    }
-    stats = {
-        "raw_baro": _stats(d.baro_t, d.baro_m, None, t_from),
-        "ekf": _stats(step_t, out[:, 0], out[:, 1], t_from),
-        "complementary": _stats(step_t, out[:, 2], out[:, 3], t_from),
-    }
+    series: dict[str, tuple[np.ndarray, np.ndarray]] = {"raw_baro/height": (d.baro_t, d.baro_m)}
+    stats = {"raw_baro": _stats(d.baro_t, d.baro_m, None, t_from)}
+    for name, o in out.items():
+        series[f"{name}/height"], series[f"{name}/vz"] = (step_t, o[:, 0]), (step_t, o[:, 1])
+        stats[name] = _stats(step_t, o[:, 0], o[:, 1], t_from)
+    series["ekf/height_std"], series["ekf/vz_std"] = (step_t, out["ekf"][:, 2]), (step_t, out["ekf"][:, 3])
+    series["ekf/accel_bias_std"] = (step_t, b3_std)
     if d.px4_t is not None and d.px4_height is not None and d.px4_vz is not None:
         series["px4_ekf2/height"] = (d.px4_t, d.px4_height)
         series["px4_ekf2/vz"] = (d.px4_t, d.px4_vz)
@@ -272,9 +323,11 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
         baro_topic=d.baro_topic,
         attitude_source=attitude_source,
         duration_s=float(d.imu_t[-1] - t0),
+        log_start_s=t0,
         stats=stats,
         series=series,
         compare_from_s=t_from - t0,
+        noise=noise,
         px4_settled=settled,
         warnings=tuple(warnings),
     )
@@ -318,7 +371,8 @@ def _early_ends(d: _LogData) -> list[str]:
 
 
 def _write_png(result: ReplayResult, path: Path, t0: float, t_from: float) -> None:
-    """Height and vertical speed against time: raw barometer, our EKF ± 2σ, PX4 EKF2 (the compared part shaded).
+    """Height and vertical speed against time: raw barometer, our EKF ± 2σ (and with the flights' defaults),
+    PX4 EKF2; the compared part shaded.
 
     Heights are drawn as deviations from their own mean over the compared part: PX4's local position is
     relative to its origin, the barometer's altitude absolute, and on a bench the truth is constant.
@@ -340,7 +394,10 @@ def _write_png(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
         v = centred(t, v, q)
         sd = s[f"ekf/{q}_std"][1]
         ax.fill_between(t - t0, v - 2 * sd, v + 2 * sd, color="tab:red", alpha=0.2, lw=0, label="our EKF ± 2σ")
-        ax.plot(t - t0, v, color="tab:red", lw=1, label="our EKF")
+        ax.plot(t - t0, v, color="tab:red", lw=1, label=f"our EKF ({result.noise.source} noise)")
+        if f"ekf_defaults/{q}" in s:
+            td, vd = s[f"ekf_defaults/{q}"]
+            ax.plot(td - t0, centred(td, vd, q), "--", color="tab:orange", lw=1, label="our EKF (defaults)")
         if f"px4_ekf2/{q}" in s:
             tp, vp = s[f"px4_ekf2/{q}"]
             ax.plot(tp - t0, centred(tp, vp, q), color="tab:green", lw=1, label="PX4 EKF2")
@@ -370,10 +427,14 @@ def _write_json(result: ReplayResult, path: Path) -> None:
         "warnings": list(result.warnings),
         "estimator_rate_hz": ESTIMATOR_RATE_HZ,
         "stats": {k: asdict(v) for k, v in result.stats.items()},
-        "ekf_over_px4_std": _ratios(result),
-        "ekf_config": EkfConfig().model_dump(),
+        "ekf_over_px4_std": spread_ratios(result),
+        "noise_source": result.noise.source,
+        "px4_noise_params": result.noise.px4_params,
+        "ekf_config": result.noise.ekf.model_dump(),
+        "baro_sigma_m": result.noise.baro_sigma_m,
+        "ekf_defaults_config": EkfConfig().model_dump(),
+        "ekf_defaults_baro_sigma_m": BARO_SIGMA_M,
         "complementary_config": ComplementaryConfig().model_dump(),
-        "baro_sigma_m": BARO_SIGMA_M,
     }
     write_text(path, json.dumps(doc, indent=2))
 
@@ -381,6 +442,7 @@ def _write_json(result: ReplayResult, path: Path) -> None:
 _COLORS = {
     "raw_baro": [160, 160, 160],
     "ekf": [220, 40, 40],
+    "ekf_defaults": [240, 150, 40],
     "complementary": [40, 120, 220],
     "px4_ekf2": [40, 170, 70],
 }
@@ -409,12 +471,23 @@ def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
         rec.disconnect()
 
 
-def _ratios(result: ReplayResult) -> dict[str, float] | None:
-    """Our EKF's std over PX4 EKF2's, for height and vertical speed (None without PX4's estimate)."""
-    ours, px4 = result.stats["ekf"], result.stats.get("px4_ekf2")
-    if px4 is None or px4.vz_std_mps is None or ours.vz_std_mps is None:
+def spread_ratios(result: ReplayResult, name: str = "ekf") -> dict[str, float] | None:
+    """Our EKF's (`name`'s) std over PX4 EKF2's, for height and vertical speed (None without PX4's estimate)."""
+    ours, px4 = result.stats.get(name), result.stats.get("px4_ekf2")
+    if ours is None or px4 is None or px4.vz_std_mps is None or ours.vz_std_mps is None:
         return None
     return {"height": ours.height_std_m / px4.height_std_m, "vz": ours.vz_std_mps / px4.vz_std_mps}
+
+
+def describe_noise(noise: ReplayNoise) -> str:
+    """One line: the sensor noise our EKF was given and where it came from."""
+    e = noise.ekf
+    ours = (f"barometer sigma {noise.baro_sigma_m:g} m, accelerometer {e.accel_noise_mps2:.3g} m/s^2 per "
+            f"{1000 // ESTIMATOR_RATE_HZ} ms step, its bias random walk {e.accel_bias_rw:.2g} m/s^3/sqrt(Hz)")
+    if noise.source == "defaults":
+        return f"ekf: the simulated flights' defaults ({ours})"
+    given = ", ".join(f"{k} {v:g}" for k, v in noise.px4_params.items())
+    return f"ekf: PX4 EKF2's sensor noise from the log ({given}) -> {ours}; ekf_defaults: the flights' defaults"
 
 
 def format_table(result: ReplayResult) -> str:
@@ -436,8 +509,10 @@ def format_table(result: ReplayResult) -> str:
             f"{name:<15}{cell(s.height_std_m, 'm')}{cell(s.height_p2p_m, 'm')}"
             f"{cell(s.vz_std_mps, 'm/s'):>14}{cell(s.vz_p2p_mps, 'm/s'):>14}"
         )
+    lines.append(describe_noise(result.noise))
     lines += [f"warning: {w}" for w in result.warnings]
-    ratios = _ratios(result) if result.px4_settled is not False else None
-    if ratios is not None:
-        lines.append(f"EKF std / PX4 EKF2 std: height {ratios['height']:.2f}, vz {ratios['vz']:.2f}")
+    for name in ("ekf", "ekf_defaults"):
+        ratios = spread_ratios(result, name) if result.px4_settled is not False else None
+        if ratios is not None:
+            lines.append(f"{name} std / PX4 EKF2 std: height {ratios['height']:.2f}, vz {ratios['vz']:.2f}")
     return "\n".join(lines)
