@@ -33,7 +33,10 @@ from uavctl.estimation.attitude import (
     _O_EULER,
     _O_OMEGA,
     _S_ACC_OK,
+    _S_ALIGN,
+    _S_ALIGN_N,
     Ahrs,
+    _align_step,
     _mahony_step,
     _message,
 )
@@ -62,7 +65,7 @@ def _tick(x: float) -> int:
 
 @kernel
 def fast_tick(
-    k: int, t: float, row: int, ids: np.ndarray, left: np.ndarray,
+    k: int, t: float, row: int, flying: bool, ids: np.ndarray, left: np.ndarray,
     ticks: np.ndarray, ints: np.ndarray, floats: np.ndarray, last_acc: np.ndarray,
     sp: np.ndarray, torque: np.ndarray, thrusts: np.ndarray, est: np.ndarray, ctrl: np.ndarray, sd: np.ndarray,
     lsb: np.ndarray, noise: np.ndarray, pend: np.ndarray, ahrs: np.ndarray,
@@ -70,13 +73,15 @@ def fast_tick(
     ladrc_p: np.ndarray, ladrc_s: np.ndarray, mix_k: np.ndarray, t_max: np.ndarray, applied: np.ndarray,
 ) -> int:
     """Tick k (time t, IMU noise row `row`) of the vehicles `ids`; those that cannot take it here go to
-    `left` (their count is returned), to be visited in Python.
+    `left` (their count is returned), to be visited in Python. Not `flying` (the hold phase): sensing and
+    the AHRS only, as `Flight.visit` (no disturbances, no control), and the AHRS may still be aligning.
 
     ticks[i]: next IMU sample, slow sensors' next tick, guidance's, disturbances', IMU interference window
     [lo, hi); ints[i]: IMU output row j, blocked (1: Python only), kind, accel repeats, freeze count, has a
     last accel, froze now, pending (fast ticks since the last export), IMU period, sensordata address,
-    estimator count, j at the last export; floats[i]: collective, estimator sums up, x, y, the estimate's
-    time. The IMU readings go to pend[i, pending] (copied into the IMU's own block at the sync).
+    estimator count, j at the last export, AHRS aligned, attitude control ran since the last export;
+    floats[i]: collective, estimator sums up, x, y, the estimate's time. The IMU readings go to
+    pend[i, pending] (copied into the IMU's own block at the sync).
     """
     n_left = 0
     cap = pend.shape[1]
@@ -84,8 +89,10 @@ def fast_tick(
         tk = ticks[i]
         it = ints[i]
         m = it[7]
-        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or k >= tk[3] or (tk[4] <= k < tk[5])
-                or it[0] > _IMU_ROWS or m >= cap):
+        # (an aligning AHRS's last alignment sample goes to Python: Ahrs._alignment finishes it there)
+        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or (flying and k >= tk[3]) or (tk[4] <= k < tk[5])
+                or it[0] > _IMU_ROWS or m >= cap
+                or (it[12] == 0 and ahrs[i, _S_ALIGN + 3] + 1.0 >= ahrs[i, _S_ALIGN_N])):
             left[n_left] = i
             n_left += 1
             continue
@@ -108,7 +115,11 @@ def fast_tick(
         s = ahrs[i]
         s[_S_ACC_OK] = 0.0 if frozen else 1.0
         o = est[i]
-        up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
+        if it[12] != 0:
+            up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
+        else:  # Ahrs._alignment before its last sample: the level estimate
+            _align_step(s, o, t, out[m, 0:3], out[m, 3:6])
+            up = o[_O_ACC_W + 2]
         fl = floats[i]
         fl[4] = t
         if frozen:
@@ -119,6 +130,10 @@ def fast_tick(
             fl[2] += o[_O_ACC_W]
             fl[3] += o[_O_ACC_W + 1]
             it[10] += 1
+        it[7] = m + 1
+        if not flying:
+            continue
+        it[13] = 1
         # attitude control and the mixer (stages.control.AttitudeControl.step, a new estimate: no IMU gap)
         kind = it[2]
         tq = torque[i]
@@ -138,7 +153,6 @@ def fast_tick(
                 st[r, U] = applied[r]
         for r in range(4):
             ctrl[i, r] = thrusts[i, r]
-        it[7] = m + 1
     return n_left
 
 
@@ -157,7 +171,7 @@ class FastPath:
         self.usable = s.imu == s.attitude and s.imu % s.base == 0
         self.ctrl, self.sd = ctrl, sensordata
         self.ticks = np.zeros((n, 6), dtype=np.int64)
-        self.ints = np.zeros((n, 12), dtype=np.int64)
+        self.ints = np.zeros((n, 14), dtype=np.int64)
         self.floats = np.zeros((n, 5))
         self.last_acc = np.zeros((n, 3))
         self.sp, self.torque, self.thrusts = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
@@ -224,10 +238,10 @@ class FastPath:
             return 0
         return _KINDS.get(type(f.attitude_ctrl), 0)
 
-    def candidate(self, k: int, flying: bool, end: int) -> int:
-        """The IMU noise row of tick k if the kernel may take it (else -1): a flying, IMU-rate tick with no
-        100 Hz stage due, not the last, and not the first sample of a new noise block (drawn in Python)."""
-        if not self.usable or not flying or k % self._p_imu or k == end:
+    def candidate(self, k: int, end: int) -> int:
+        """The IMU noise row of tick k if the kernel may take it (else -1): an IMU-rate tick with no 100 Hz
+        stage due, not the last, and not the first sample of a new noise block (drawn in Python)."""
+        if not self.usable or k % self._p_imu or k == end:
             return -1
         for p in self._quiet:
             if k % p == 0:
@@ -235,9 +249,9 @@ class FastPath:
         row = noise_row(k // self._p_imu)
         return row if row else -1
 
-    def tick(self, k: int, t: float, row: int, ids: np.ndarray) -> np.ndarray:
+    def tick(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> np.ndarray:
         """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
-        n = fast_tick(k, t, row, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
+        n = fast_tick(k, t, row, flying, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
                       self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.noise, self.pend,
                       self.ahrs, self.pid_axes, self.pid_rate, self.pid_state, self.adrc_p, self.adrc_s,
                       self.ladrc_p, self.ladrc_s, self.mix_k, self.t_max, self.applied)
@@ -264,7 +278,8 @@ class FastPath:
         it[5] = last is not None
         if last is not None:
             self.last_acc[i] = last
-        it[1] = nav._accel_frozen or not f.ahrs._aligned
+        it[1] = nav._accel_frozen
+        it[12] = f.ahrs._aligned
         it[7] = 0
         it[10] = nav._acc_n
         fl = self.floats[i]
@@ -305,8 +320,10 @@ class FastPath:
         o = self.est[i].copy()
         f.ahrs._out = o
         att = bus.att = _message(fl.item(4), o, o.item(_O_ACC_W + 2), "ahrs")
-        stage = f.attitude
-        stage._att, stage._stale = att, 0
-        bus.torque = self.torque[i].copy()
-        bus.thrusts = self.thrusts[i].copy()
+        if it[13]:  # attitude control ran (not in the hold phase)
+            it[13] = 0
+            stage = f.attitude
+            stage._att, stage._stale = att, 0
+            bus.torque = self.torque[i].copy()
+            bus.thrusts = self.thrusts[i].copy()
         it[7] = 0

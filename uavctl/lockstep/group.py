@@ -88,8 +88,8 @@ class LockstepGroup:
         while active:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
-            row = fast.candidate(k, k >= hold, end) if fast is not None else -1
-            for i in (fast.tick(k, k * dt, row, every).tolist() if row >= 0 else active):
+            row = fast.candidate(k, end) if fast is not None else -1
+            for i in (fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active):
                 try:
                     if fast is not None:
                         fast.sync(i)
