@@ -330,6 +330,15 @@ class Plant:
             sd.item(self._range_adr),
         )
 
+    def truth_lists(self) -> tuple[list[float], list[float], list[float], list[float], list[float]]:
+        """The true position, velocity, ZYX Euler angles, body rates and quaternion now, as lists of floats:
+        the values of `truth()` without its arrays (the logger writes them into a row at the log rate)."""
+        sd = self._sensordata.tolist()
+        s_pos, s_vel, s_quat, s_gyro, _ = self._truth_slices
+        quat = sd[s_quat]
+        w, x, y, z = quat
+        return sd[s_pos], sd[s_vel], list(quat_to_euler(w, x, y, z)), sd[s_gyro], quat
+
     # --- outcome -------------------------------------------------------------------------------
     def check_crash(self) -> str | None:
         """The cause if the vehicle has crashed now (tilt past the limit, or a hard ground impact), else None.

@@ -79,8 +79,7 @@ class LockstepGroup:
             active.append(i)
         fast = self.fast = FastPath(flights, physics.ctrl, physics.sensordata) if self._fast and active else None
         if fast is not None:
-            for i in active:
-                fast.export(i)
+            fast.export(active)
         ids = self._ids(active)
         every = np.array(active, dtype=np.int64)
         dt = s.dt_s
@@ -89,14 +88,13 @@ class LockstepGroup:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
             row = fast.candidate(k, end) if fast is not None else -1
-            for i in (fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active):
+            left = fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active
+            if fast is not None:  # the kernel's results since their last visit, into the objects
+                fast.sync(left)
+            for i in left:
                 try:
-                    if fast is not None:
-                        fast.sync(i)
                     if visits[i](k):
                         ended.append(i)
-                    elif fast is not None:
-                        fast.export(i)
                 except PluginError as exc:  # as the solo loop: a failing plug-in is the run's outcome
                     flights[i].plugin_failed(exc, k)
                     ended.append(i)
@@ -104,6 +102,8 @@ class LockstepGroup:
                     flights[i].done = True
                     failed.append(i)
                     on_done(i, None, exc)
+            if fast is not None:  # the visited flights' state, for the kernel
+                fast.export([i for i in left if not flights[i].done])
             if ended or failed:
                 for i in ended:
                     self._finish(i, k, on_done)
@@ -116,8 +116,7 @@ class LockstepGroup:
             physics.step(ids, step)
             k += step
             if k <= hold:
-                for i in active:
-                    flights[i].plant.hold()
+                physics.hold(ids)
 
     def _ids(self, active: list[int]) -> np.ndarray | None:
         """The simulations to step: None for all of them (the cheaper call), else their indices."""

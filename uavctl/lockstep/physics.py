@@ -95,6 +95,7 @@ class BatchPhysics:
         self.xfrc, self.time, self.ncon = b.bind("xfrc_applied"), b.bind("time"), b.bind("ncon")
         self.sensordata = b.bind("sensordata")
         self._scratch = mujoco.MjData(base)
+        self._start_qpos = np.array([p._start_qpos for p in plants])  # each plant's hold pose (Plant.hold)
         for i, p in enumerate(plants):
             if not isinstance(p, RowPlant):
                 raise TypeError("a lockstep group's plants are RowPlants")
@@ -107,6 +108,12 @@ class BatchPhysics:
     def step(self, ids: np.ndarray | None, nstep: int) -> None:
         """Advance the simulations `ids` (None: all) by nstep physics steps."""
         self.batch.step(ids=ids, nstep=nstep)
+
+    def hold(self, ids: np.ndarray | None) -> None:
+        """`Plant.hold` for the simulations `ids` (None: all) at once: pinned at their start pose, at rest."""
+        rows = slice(None) if ids is None else ids
+        self.qpos[rows] = self._start_qpos[rows]
+        self.qvel[rows] = 0.0
 
     def contacts(self, i: int) -> mujoco.MjData:
         """Simulation i's MjData (its contacts from the last step), in a scratch MjData overwritten each call."""

@@ -30,7 +30,7 @@ class Logger:
     ) -> None:
         self.log = log
         self._plant = plant
-        self._truth = plant.truth
+        self._truth = plant.truth_lists
         self._writers = tuple(writers)
         self._health = health
         self._sink = sink
@@ -42,14 +42,13 @@ class Logger:
     def write(self, t: float) -> tuple[list[float], list[float]]:
         """Write the row of time t; returns the true position and velocity (lists) for the outcome check."""
         row, c = self._row, COL
-        truth = self._truth()
-        pos, vel = truth.pos_w.tolist(), truth.vel_w.tolist()
+        pos, vel, euler, omega, quat = self._truth()
         row[c.t_s] = t
         row[c.true_pos_w] = pos
         row[c.true_vel_w] = vel
-        row[c.true_euler] = truth.euler_rad.tolist()
-        row[c.true_omega_b] = truth.omega_b.tolist()
-        row[c.true_quat] = truth.quat_wb.tolist()
+        row[c.true_euler] = euler
+        row[c.true_omega_b] = omega
+        row[c.true_quat] = quat
         row[c.rotor_thrust] = self._plant.rotor_thrusts_n.tolist()
         for write in self._writers:
             write(row)
