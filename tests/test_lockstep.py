@@ -79,15 +79,18 @@ def test_a_mixed_group_matches_each_flight_flown_alone():
 
 
 def test_the_kernel_flies_the_imu_rate_ticks_and_python_the_rest():
-    """Most flying IMU-rate ticks go through the fast kernel; a truth-attitude flight goes through Python
-    (as IMU fault windows and plug-ins do: the tests above), and every log is still the solo one."""
+    """The IMU-rate ticks go through the fast kernel, the hold phase's too (the AHRS aligning or aligned); a
+    truth-attitude flight goes through Python (as IMU fault windows and plug-ins do: the tests above), and
+    every log is still the solo one."""
     quiet = scenario_from_dict({**SHORT, "name": "lockstep_quiet", "interference": []})
     specs = [FlightSpec(quiet, c, None, 3) for c in ("pid", "adrc", "ladrc")]
     done, group = _fly_group(specs)
     for i, s in enumerate(specs):
         _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
-    flying_ticks = (2400 - 1000) // 2 * 4 // 5  # 500 Hz ticks after the hold, without the 100 Hz ones
-    assert group.fast.kernel_visits >= 0.9 * 3 * flying_ticks
+    # every 500 Hz tick but the 100 Hz ones, the hold included (the rest: the first sample of each noise
+    # block, the alignment's last sample)
+    imu_ticks = 2400 // 2 * 4 // 5
+    assert group.fast.kernel_visits >= 0.98 * 3 * imu_ticks
     truth, slow_group = _fly_group([FlightSpec(quiet, "pid", "truth", 3)])
     assert slow_group.fast.kernel_visits == 0
     _same(truth[0][0], fly(quiet, "pid", "truth", 3))

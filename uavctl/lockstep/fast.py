@@ -2,7 +2,8 @@
 one kernel call.
 
 At most visited ticks a flying vehicle only samples its IMU, steps its AHRS and runs its attitude controller
-and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do). There
+and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do), and a
+held one (the hold phase) only samples its IMU and steps its AHRS, aligning or aligned. There
 `fast_tick` does, for every vehicle that qualifies, what `Flight.visit` would: the same kernels
 (`sensors._imu_clean`, `attitude._mahony_step`, the controllers' and the mixer's) on the same state arrays,
 in the same order, with the accelerometer-freeze check and the estimator sums of `Navigation.sense` written
@@ -10,9 +11,9 @@ out; so the result is bit-identical by construction, and `tests/test_lockstep.py
 does not qualify at a tick (an interference window on the IMU, a frozen accelerometer, a new noise or
 output block to draw, a plug-in, a truth-attitude flight) is visited in Python as a solo flight is.
 
-The Python objects keep their state: `export(i)` copies what the kernel needs from them after each Python
-visit, and `sync(i)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's counters,
-the noise rows consumed) before the next one. Those are the stages' private fields: a change in
+The Python objects keep their state: `export(ids)` copies what the kernel needs from them after the Python
+visits of a tick, and `sync(ids)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's
+counters, the noise rows consumed) before the next ones. Those are the stages' private fields: a change in
 `Navigation.sense`, `AttitudeControl.step`, `Ahrs.update` or the IMU's sampling must be mirrored here
 (the bit-identity tests fail otherwise).
 """
