@@ -116,7 +116,7 @@ class LockstepGroup:
             physics.step(ids, step)
             k += step
             if k <= hold:
-                physics.hold(ids)
+                physics.hold(ids, k + base > hold)  # the last hold lets go
 
     def _ids(self, active: list[int]) -> np.ndarray | None:
         """The simulations to step: None for all of them (the cheaper call), else their indices."""

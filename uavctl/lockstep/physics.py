@@ -46,7 +46,7 @@ class RowPlant(Plant):
         acc_adr, gyro_adr = adr["accel"][0], adr["gyro"][0]
         self._imu_view = sd[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
         self._ctrl, self._act = physics.ctrl[i], physics.act[i]
-        self._qpos, self._qvel = physics.qpos[i], physics.qvel[i]
+        self._qpos, self._qvel, self._qfrc = physics.qpos[i], physics.qvel[i], physics.qfrc[i]
         self._xfrc = physics.xfrc[i]
         self._ncon = physics.ncon[i : i + 1]
         self._time = physics.time[i : i + 1]
@@ -56,12 +56,20 @@ class RowPlant(Plant):
             raise RuntimeError("a lockstep plant is stepped by its group's batch")
         super().step(n)
 
-    def hold(self) -> None:
+    def hold(self, last: bool = False) -> None:
         if self._physics is None:
-            super().hold()
+            super().hold(last)
             return
         self._qpos[:] = self._start_qpos
         self._qvel[:] = 0.0
+        if last:
+            self.release()
+
+    def release(self) -> None:
+        if self._physics is None:
+            super().release()
+            return
+        self._qfrc[:] = 0.0
 
     def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None:
         if self._physics is None:
@@ -92,7 +100,8 @@ class BatchPhysics:
         b = self.batch = mj_batch.Batch(base, nsim=len(plants), nthread=nthread, persistent=True)
         b.set_models([p.model for p in plants])
         self.qpos, self.qvel, self.ctrl, self.act = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl"), b.bind("act")
-        self.xfrc, self.time, self.ncon = b.bind("xfrc_applied"), b.bind("time"), b.bind("ncon")
+        self.xfrc, self.qfrc = b.bind("xfrc_applied"), b.bind("qfrc_applied")
+        self.time, self.ncon = b.bind("time"), b.bind("ncon")
         self.sensordata = b.bind("sensordata")
         self._scratch = mujoco.MjData(base)
         self._start_qpos = np.array([p._start_qpos for p in plants])  # each plant's hold pose (Plant.hold)
@@ -109,11 +118,14 @@ class BatchPhysics:
         """Advance the simulations `ids` (None: all) by nstep physics steps."""
         self.batch.step(ids=ids, nstep=nstep)
 
-    def hold(self, ids: np.ndarray | None) -> None:
-        """`Plant.hold` for the simulations `ids` (None: all) at once: pinned at their start pose, at rest."""
+    def hold(self, ids: np.ndarray | None, last: bool = False) -> None:
+        """`Plant.hold(last)` for the simulations `ids` (None: all) at once: pinned at their start pose, at
+        rest; `last`: the holding hand lets go (`Plant.release`)."""
         rows = slice(None) if ids is None else ids
         self.qpos[rows] = self._start_qpos[rows]
         self.qvel[rows] = 0.0
+        if last:
+            self.qfrc[rows] = 0.0
 
     def contacts(self, i: int) -> mujoco.MjData:
         """Simulation i's MjData (its contacts from the last step), in a scratch MjData overwritten each call."""
