@@ -112,7 +112,7 @@ class ReplayResult:
     attitude_source: str  # "vehicle_attitude" (the log's) or "ahrs" (ours, on the log's gyro)
     duration_s: float
     log_start_s: float  # s, the flight controller's clock (since boot) at the log's first accelerometer sample
-    stats: dict[str, SeriesStats]  # raw_baro, ekf, ekf_defaults (with the log's noise), complementary, px4_ekf2
+    stats: dict[str, SeriesStats]  # raw_baro, ekf, ekf_defaults (if PX4 noise in log), complementary, px4_ekf2
     series: dict[str, tuple[np.ndarray, np.ndarray]] = field(repr=False)  # name -> (t_s, values)
     compare_from_s: float = SKIP_S  # s after the log's start from which the spreads are taken
     noise: ReplayNoise = DEFAULT_NOISE  # the sensor noise "ekf" was given
@@ -245,7 +245,7 @@ def _stats(t: np.ndarray, h: np.ndarray, vz: np.ndarray | None, t_from: float) -
 
 
 def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResult:
-    """Replay `log_path`; with `out_dir`, write replay.json and replay.rrd there."""
+    """Replay `log_path`; with `out_dir`, write replay.json, replay.rrd and replay.png there."""
     log_path = Path(log_path)
     if not log_path.is_file():
         raise ReplayError(f"{log_path}: no such file")
@@ -394,10 +394,12 @@ def _write_png(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
         v = centred(t, v, q)
         sd = s[f"ekf/{q}_std"][1]
         ax.fill_between(t - t0, v - 2 * sd, v + 2 * sd, color="tab:red", alpha=0.2, lw=0, label="our EKF ± 2σ")
-        ax.plot(t - t0, v, color="tab:red", lw=1, label=f"our EKF ({result.noise.source} noise)")
+        ours = "PX4 EKF2's sensor noise" if result.noise.source == "px4 parameters" else "the flights' defaults"
+        ax.plot(t - t0, v, color="tab:red", lw=1, label=f"our EKF ({ours})")
         if f"ekf_defaults/{q}" in s:
             td, vd = s[f"ekf_defaults/{q}"]
-            ax.plot(td - t0, centred(td, vd, q), "--", color="tab:orange", lw=1, label="our EKF (defaults)")
+            label = "our EKF (the flights' defaults)"
+            ax.plot(td - t0, centred(td, vd, q), "--", color="tab:orange", lw=1, label=label)
         if f"px4_ekf2/{q}" in s:
             tp, vp = s[f"px4_ekf2/{q}"]
             ax.plot(tp - t0, centred(tp, vp, q), color="tab:green", lw=1, label="PX4 EKF2")
