@@ -2,7 +2,8 @@
 one kernel call.
 
 At most visited ticks a flying vehicle only samples its IMU, steps its AHRS and runs its attitude controller
-and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do). There
+and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do), and a
+held one (the hold phase) only samples its IMU and steps its AHRS, aligning or aligned. There
 `fast_tick` does, for every vehicle that qualifies, what `Flight.visit` would: the same kernels
 (`sensors._imu_clean`, `attitude._mahony_step`, the controllers' and the mixer's) on the same state arrays,
 in the same order, with the accelerometer-freeze check and the estimator sums of `Navigation.sense` written
@@ -10,9 +11,9 @@ out; so the result is bit-identical by construction, and `tests/test_lockstep.py
 does not qualify at a tick (an interference window on the IMU, a frozen accelerometer, a new noise or
 output block to draw, a plug-in, a truth-attitude flight) is visited in Python as a solo flight is.
 
-The Python objects keep their state: `export(i)` copies what the kernel needs from them after each Python
-visit, and `sync(i)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's counters,
-the noise rows consumed) before the next one. Those are the stages' private fields: a change in
+The Python objects keep their state: `export(ids)` copies what the kernel needs from them after the Python
+visits of a tick, and `sync(ids)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's
+counters, the noise rows consumed) before the next ones. Those are the stages' private fields: a change in
 `Navigation.sense`, `AttitudeControl.step`, `Ahrs.update` or the IMU's sampling must be mirrored here
 (the bit-identity tests fail otherwise).
 """
@@ -33,7 +34,10 @@ from uavctl.estimation.attitude import (
     _O_EULER,
     _O_OMEGA,
     _S_ACC_OK,
+    _S_ALIGN,
+    _S_ALIGN_N,
     Ahrs,
+    _align_step,
     _mahony_step,
     _message,
 )
@@ -45,6 +49,10 @@ from uavctl.sensors import _IMU_ROWS, _imu_clean
 PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the vehicle is always visited in Python)
 _KINDS = {PidAttitude: PID, AdrcAttitude: ADRC, LinearAdrcAttitude: LADRC}
 _NO_TICK = np.iinfo(np.int64).max  # "never" for the tick arrays (math.inf in the Python objects)
+# the ints columns `export` writes (j, blocked, accel repeats, has a last accel, pending, estimator count,
+# j at the export, AHRS aligned) and those `sync` clears (froze now, pending, attitude control ran)
+_EXPORTED_INTS = np.array([0, 1, 3, 5, 7, 10, 11, 12])
+_CLEARED_INTS = np.array([6, 7, 13])
 
 
 def noise_row(c: int) -> int:
@@ -62,7 +70,7 @@ def _tick(x: float) -> int:
 
 @kernel
 def fast_tick(
-    k: int, t: float, row: int, ids: np.ndarray, left: np.ndarray,
+    k: int, t: float, row: int, flying: bool, ids: np.ndarray, left: np.ndarray,
     ticks: np.ndarray, ints: np.ndarray, floats: np.ndarray, last_acc: np.ndarray,
     sp: np.ndarray, torque: np.ndarray, thrusts: np.ndarray, est: np.ndarray, ctrl: np.ndarray, sd: np.ndarray,
     lsb: np.ndarray, noise: np.ndarray, pend: np.ndarray, ahrs: np.ndarray,
@@ -70,13 +78,15 @@ def fast_tick(
     ladrc_p: np.ndarray, ladrc_s: np.ndarray, mix_k: np.ndarray, t_max: np.ndarray, applied: np.ndarray,
 ) -> int:
     """Tick k (time t, IMU noise row `row`) of the vehicles `ids`; those that cannot take it here go to
-    `left` (their count is returned), to be visited in Python.
+    `left` (their count is returned), to be visited in Python. Not `flying` (the hold phase): sensing and
+    the AHRS only, as `Flight.visit` (no disturbances, no control), and the AHRS may still be aligning.
 
     ticks[i]: next IMU sample, slow sensors' next tick, guidance's, disturbances', IMU interference window
     [lo, hi); ints[i]: IMU output row j, blocked (1: Python only), kind, accel repeats, freeze count, has a
     last accel, froze now, pending (fast ticks since the last export), IMU period, sensordata address,
-    estimator count, j at the last export; floats[i]: collective, estimator sums up, x, y, the estimate's
-    time. The IMU readings go to pend[i, pending] (copied into the IMU's own block at the sync).
+    estimator count, j at the last export, AHRS aligned, attitude control ran since the last export;
+    floats[i]: collective, estimator sums up, x, y, the estimate's time. The IMU readings go to
+    pend[i, pending] (copied into the IMU's own block at the sync).
     """
     n_left = 0
     cap = pend.shape[1]
@@ -84,8 +94,10 @@ def fast_tick(
         tk = ticks[i]
         it = ints[i]
         m = it[7]
-        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or k >= tk[3] or (tk[4] <= k < tk[5])
-                or it[0] > _IMU_ROWS or m >= cap):
+        # (an aligning AHRS's last alignment sample goes to Python: Ahrs._alignment finishes it there)
+        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or (flying and k >= tk[3]) or (tk[4] <= k < tk[5])
+                or it[0] > _IMU_ROWS or m >= cap
+                or (it[12] == 0 and ahrs[i, _S_ALIGN + 3] + 1.0 >= ahrs[i, _S_ALIGN_N])):
             left[n_left] = i
             n_left += 1
             continue
@@ -108,7 +120,11 @@ def fast_tick(
         s = ahrs[i]
         s[_S_ACC_OK] = 0.0 if frozen else 1.0
         o = est[i]
-        up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
+        if it[12] != 0:
+            up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
+        else:  # Ahrs._alignment before its last sample: the level estimate
+            _align_step(s, o, t, out[m, 0:3], out[m, 3:6])
+            up = o[_O_ACC_W + 2]
         fl = floats[i]
         fl[4] = t
         if frozen:
@@ -119,6 +135,10 @@ def fast_tick(
             fl[2] += o[_O_ACC_W]
             fl[3] += o[_O_ACC_W + 1]
             it[10] += 1
+        it[7] = m + 1
+        if not flying:
+            continue
+        it[13] = 1
         # attitude control and the mixer (stages.control.AttitudeControl.step, a new estimate: no IMU gap)
         kind = it[2]
         tq = torque[i]
@@ -138,7 +158,6 @@ def fast_tick(
                 st[r, U] = applied[r]
         for r in range(4):
             ctrl[i, r] = thrusts[i, r]
-        it[7] = m + 1
     return n_left
 
 
@@ -157,7 +176,7 @@ class FastPath:
         self.usable = s.imu == s.attitude and s.imu % s.base == 0
         self.ctrl, self.sd = ctrl, sensordata
         self.ticks = np.zeros((n, 6), dtype=np.int64)
-        self.ints = np.zeros((n, 12), dtype=np.int64)
+        self.ints = np.zeros((n, 14), dtype=np.int64)
         self.floats = np.zeros((n, 5))
         self.last_acc = np.zeros((n, 3))
         self.sp, self.torque, self.thrusts = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
@@ -170,7 +189,7 @@ class FastPath:
         self.pend = np.zeros((n, min(self._quiet) // s.imu + 1, 6))
         self.kernel_visits = 0  # vehicle-ticks flown by the kernel (the others were visited in Python)
         self._blocks: list[np.ndarray | None] = [None] * n  # the noise block each row of `noise` copies
-        kinds = [self._kind(f) for f in flights]
+        kinds = self._kinds = [self._kind(f) for f in flights]
         first = {kind: next((f for f, kd in zip(flights, kinds, strict=True) if kd == kind), None)
                  for kind in (PID, ADRC, LADRC)}
 
@@ -224,10 +243,10 @@ class FastPath:
             return 0
         return _KINDS.get(type(f.attitude_ctrl), 0)
 
-    def candidate(self, k: int, flying: bool, end: int) -> int:
-        """The IMU noise row of tick k if the kernel may take it (else -1): a flying, IMU-rate tick with no
-        100 Hz stage due, not the last, and not the first sample of a new noise block (drawn in Python)."""
-        if not self.usable or not flying or k % self._p_imu or k == end:
+    def candidate(self, k: int, end: int) -> int:
+        """The IMU noise row of tick k if the kernel may take it (else -1): an IMU-rate tick with no 100 Hz
+        stage due, not the last, and not the first sample of a new noise block (drawn in Python)."""
+        if not self.usable or k % self._p_imu or k == end:
             return -1
         for p in self._quiet:
             if k % p == 0:
@@ -235,78 +254,84 @@ class FastPath:
         row = noise_row(k // self._p_imu)
         return row if row else -1
 
-    def tick(self, k: int, t: float, row: int, ids: np.ndarray) -> np.ndarray:
+    def tick(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> np.ndarray:
         """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
-        n = fast_tick(k, t, row, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
+        n = fast_tick(k, t, row, flying, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
                       self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.noise, self.pend,
                       self.ahrs, self.pid_axes, self.pid_rate, self.pid_state, self.adrc_p, self.adrc_s,
                       self.ladrc_p, self.ladrc_s, self.mix_k, self.t_max, self.applied)
         self.kernel_visits += len(ids) - n
         return self.left[:n]
 
-    def export(self, i: int) -> None:
-        """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
-        f = self.flights[i]
-        it = self.ints[i]
-        if not it[2]:
+    def export(self, ids: Sequence[int]) -> None:
+        """After the Python visits of flights `ids`: the state the kernel reads, from the flights' objects
+        (gathered in lists, then written into the arrays in one assignment per array)."""
+        ids = [i for i in ids if self._kinds[i]]
+        if not ids:
             return
-        suite = f.sensors
-        imu, nav, bus = suite._imu, f.navigation, f.bus
-        tk = self.ticks[i]
-        tk[0] = _tick(imu.next_k)
-        tk[1] = _tick(suite._slow_next_k)
-        tk[2] = _tick(f.next_guide)
-        tk[3] = _tick(f.disturbances.next_k)
-        it[0] = it[11] = imu._j
-        fr = nav._freeze
-        it[3] = fr._repeats
-        last = fr._last
-        it[5] = last is not None
-        if last is not None:
-            self.last_acc[i] = last
-        it[1] = nav._accel_frozen or not f.ahrs._aligned
-        it[7] = 0
-        it[10] = nav._acc_n
-        fl = self.floats[i]
-        fl[0], fl[1], fl[2], fl[3] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
-        self.sp[i] = bus.sp_euler
-        total = imu._noise.total
-        if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
-            self._blocks[i] = total
-            self.noise[i, : len(total)] = total
+        ticks, ints, floats, lasts, sps = [], [], [], [], []
+        for i in ids:
+            f = self.flights[i]
+            suite = f.sensors
+            imu, nav, bus = suite._imu, f.navigation, f.bus
+            ticks.append((_tick(imu.next_k), _tick(suite._slow_next_k), _tick(f.next_guide),
+                          _tick(f.disturbances.next_k)))
+            fr = nav._freeze
+            last = fr._last
+            j = imu._j
+            ints.append((j, nav._accel_frozen, fr._repeats, last is not None, 0, nav._acc_n, j, f.ahrs._aligned))
+            lasts.append(last if last is not None else (0.0, 0.0, 0.0))  # read only with "has a last accel"
+            floats.append((bus.collective, nav._acc_up, nav._acc_x, nav._acc_y))
+            sps.append(bus.sp_euler)
+            total = imu._noise.total
+            if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
+                self._blocks[i] = total
+                self.noise[i, : len(total)] = total
+        rows = np.array(ids, dtype=np.int64)
+        self.ticks[rows, :4] = ticks
+        self.ints[np.ix_(rows, _EXPORTED_INTS)] = ints
+        self.last_acc[rows] = lasts
+        self.floats[rows, :4] = floats
+        self.sp[rows] = sps
 
-    def sync(self, i: int) -> None:
-        """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
-        it = self.ints[i]
-        m = int(it[7])
-        if m == 0:
+    def sync(self, ids: Sequence[int]) -> None:
+        """Before the Python visits of flights `ids`: what the kernel did since the last export, into their
+        objects. The estimates, torques and thrusts handed to them are rows of fresh copies (nothing writes
+        them again), as the solo path hands fresh arrays."""
+        rows = np.array(ids, dtype=np.int64)
+        ints = self.ints[rows].tolist()
+        if not any(it[7] for it in ints):
             return
-        f = self.flights[i]
-        suite = f.sensors
-        imu, nav, bus = suite._imu, f.navigation, f.bus
-        advance = imu._noise.advance
-        for _ in range(m):
-            advance()
-        j0 = int(it[11])
-        imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats them)
-        imu._j = j0 + m
-        imu._next_sample = imu.next_k = int(self.ticks[i, 0])
-        fr = nav._freeze
-        fr._repeats = int(it[3])
-        fr._last = tuple(self.last_acc[i].tolist())
-        fl = self.floats[i]
-        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(1), fl.item(2), fl.item(3)
-        nav._acc_n = int(it[10])
-        if it[6]:  # the accelerometer froze at the last fast tick
-            it[6] = 0
-            nav._accel_frozen = True
-            if nav._ekf is not None:
-                nav._ekf.set_accel_stuck(True)
-        o = self.est[i].copy()
-        f.ahrs._out = o
-        att = bus.att = _message(fl.item(4), o, o.item(_O_ACC_W + 2), "ahrs")
-        stage = f.attitude
-        stage._att, stage._stale = att, 0
-        bus.torque = self.torque[i].copy()
-        bus.thrusts = self.thrusts[i].copy()
-        it[7] = 0
+        floats, lasts, next_imu = self.floats[rows].tolist(), self.last_acc[rows].tolist(), self.ticks[rows, 0]
+        est, torque, thrusts = self.est[rows], self.torque[rows], self.thrusts[rows]
+        for r, i in enumerate(ids):
+            it = ints[r]
+            m = it[7]
+            if m == 0:
+                continue
+            f = self.flights[i]
+            imu, nav, bus = f.sensors._imu, f.navigation, f.bus
+            advance = imu._noise.advance
+            for _ in range(m):
+                advance()
+            j0 = it[11]
+            imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats)
+            imu._j = j0 + m
+            imu._next_sample = imu.next_k = int(next_imu[r])
+            fr = nav._freeze
+            fr._repeats = it[3]
+            fr._last = tuple(lasts[r])
+            fl = floats[r]
+            nav._acc_up, nav._acc_x, nav._acc_y = fl[1], fl[2], fl[3]
+            nav._acc_n = it[10]
+            if it[6]:  # the accelerometer froze at the last fast tick
+                nav._accel_frozen = True
+                if nav._ekf is not None:
+                    nav._ekf.set_accel_stuck(True)
+            o = f.ahrs._out = est[r]
+            att = bus.att = _message(fl[4], o, o.item(_O_ACC_W + 2), "ahrs")
+            if it[13]:  # attitude control ran (not in the hold phase)
+                stage = f.attitude
+                stage._att, stage._stale = att, 0
+                bus.torque, bus.thrusts = torque[r], thrusts[r]
+        self.ints[np.ix_(rows, _CLEARED_INTS)] = 0

@@ -79,8 +79,7 @@ class LockstepGroup:
             active.append(i)
         fast = self.fast = FastPath(flights, physics.ctrl, physics.sensordata) if self._fast and active else None
         if fast is not None:
-            for i in active:
-                fast.export(i)
+            fast.export(active)
         ids = self._ids(active)
         every = np.array(active, dtype=np.int64)
         dt = s.dt_s
@@ -88,15 +87,14 @@ class LockstepGroup:
         while active:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
-            row = fast.candidate(k, k >= hold, end) if fast is not None else -1
-            for i in (fast.tick(k, k * dt, row, every).tolist() if row >= 0 else active):
+            row = fast.candidate(k, end) if fast is not None else -1
+            left = fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active
+            if fast is not None:  # the kernel's results since their last visit, into the objects
+                fast.sync(left)
+            for i in left:
                 try:
-                    if fast is not None:
-                        fast.sync(i)
                     if visits[i](k):
                         ended.append(i)
-                    elif fast is not None:
-                        fast.export(i)
                 except PluginError as exc:  # as the solo loop: a failing plug-in is the run's outcome
                     flights[i].plugin_failed(exc, k)
                     ended.append(i)
@@ -104,6 +102,8 @@ class LockstepGroup:
                     flights[i].done = True
                     failed.append(i)
                     on_done(i, None, exc)
+            if fast is not None:  # the visited flights' state, for the kernel
+                fast.export([i for i in left if not flights[i].done])
             if ended or failed:
                 for i in ended:
                     self._finish(i, k, on_done)
@@ -116,9 +116,7 @@ class LockstepGroup:
             physics.step(ids, step)
             k += step
             if k <= hold:
-                last = k + base > hold  # the last hold lets go
-                for i in active:
-                    flights[i].plant.hold(last)
+                physics.hold(ids, k + base > hold)  # the last hold lets go
 
     def _ids(self, active: list[int]) -> np.ndarray | None:
         """The simulations to step: None for all of them (the cheaper call), else their indices."""

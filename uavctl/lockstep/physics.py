@@ -104,6 +104,7 @@ class BatchPhysics:
         self.time, self.ncon = b.bind("time"), b.bind("ncon")
         self.sensordata = b.bind("sensordata")
         self._scratch = mujoco.MjData(base)
+        self._start_qpos = np.array([p._start_qpos for p in plants])  # each plant's hold pose (Plant.hold)
         for i, p in enumerate(plants):
             if not isinstance(p, RowPlant):
                 raise TypeError("a lockstep group's plants are RowPlants")
@@ -116,6 +117,15 @@ class BatchPhysics:
     def step(self, ids: np.ndarray | None, nstep: int) -> None:
         """Advance the simulations `ids` (None: all) by nstep physics steps."""
         self.batch.step(ids=ids, nstep=nstep)
+
+    def hold(self, ids: np.ndarray | None, last: bool = False) -> None:
+        """`Plant.hold(last)` for the simulations `ids` (None: all) at once: pinned at their start pose, at
+        rest; `last`: the holding hand lets go (`Plant.release`)."""
+        rows = slice(None) if ids is None else ids
+        self.qpos[rows] = self._start_qpos[rows]
+        self.qvel[rows] = 0.0
+        if last:
+            self.qfrc[rows] = 0.0
 
     def contacts(self, i: int) -> mujoco.MjData:
         """Simulation i's MjData (its contacts from the last step), in a scratch MjData overwritten each call."""
