@@ -417,23 +417,15 @@ def test_real_sweep_same_metrics_on_local_pool_and_dask_full_flights_with_record
 KILL_SEEDS = 6  # 2 scenarios x 2 controllers x 6 seeds: enough runs to stop a batch partway
 
 
-def _summary_rows(summary: Path) -> int:
-    """Rows in the summary now (0 if none yet). Read through one open handle: the batch replaces the
-    file by a rename, and a reader that looks up the path twice (size, then data) can pair the old
-    file's size with the new file's bytes ("unexpected end of stream")."""
-    try:
-        with open(summary, "rb") as f:
-            return len(pq.read_table(f, columns=["run_id"]))
-    except FileNotFoundError:
-        return 0
-
-
-def _wait_for_rows(summary: Path, n: int, proc: subprocess.Popen, timeout_s: float = 60.0) -> int:
+def _wait_for_results(out: Path, n: int, proc: subprocess.Popen, timeout_s: float = 60.0) -> int:
+    """Wait until n runs have their result.json (written by a rename: a file found is whole). Polled
+    every 50 ms, not through the summary: that is rewritten at most once a second or so, and a fast or a
+    busy machine can finish every run between two writes, leaving no run for the test to interrupt."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and proc.poll() is None:
-        rows = _summary_rows(summary)
-        if rows >= n:
-            return rows
+        done = sum(1 for _ in out.rglob("result.json"))
+        if done >= n:
+            return done
         time.sleep(0.05)
     raise AssertionError(f"batch did not reach {n} finished runs (rc={proc.poll()})")
 
@@ -451,7 +443,7 @@ def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
     out = tmp_path / "out"
     proc = _start(spec, out, "--workers", "1")
     try:
-        _wait_for_rows(out / "summary.parquet", 3, proc)
+        _wait_for_results(out, 3, proc)
     finally:
         os.killpg(proc.pid, signal.SIGKILL)  # the batch and its workers, as a crash or `kill -9` would
         proc.communicate()
@@ -473,7 +465,7 @@ def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_p
     out = tmp_path / "out"
     proc = _start(spec, out, "--workers", "1")
     try:
-        _wait_for_rows(out / "summary.parquet", 2, proc)
+        _wait_for_results(out, 2, proc)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group
         stdout, stderr = proc.communicate(timeout=60)
     finally:
