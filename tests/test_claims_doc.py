@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import json
 
-from uavctl.claims import CLAIMS_JSON, CLAIMS_MD, END, README, START, readme_block, render_md, verdict_table
+from uavctl import docblock
+from uavctl.claims import BLOCK, CLAIMS_JSON, CLAIMS_MD, README, readme_block, render_md, verdict_table
 
 
 def _data() -> dict:
@@ -13,9 +14,7 @@ def _data() -> dict:
 
 
 def test_readme_verdict_table_is_the_generated_one():
-    readme = README.read_text(encoding="utf-8")
-    block = readme[readme.index(START) : readme.index(END) + len(END)]
-    assert block == readme_block(_data())
+    assert docblock.read(README.read_text(encoding="utf-8"), BLOCK) == readme_block(_data())
     assert verdict_table(_data()) in CLAIMS_MD.read_text(encoding="utf-8")
 
 

@@ -7,13 +7,15 @@ from pathlib import Path
 
 import pytest
 
+from uavctl import docblock
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 import gnss_numbers
 
 
 def test_link_numbers_match_the_document() -> None:
     text = gnss_numbers.DOC.read_text(encoding="utf-8")
-    assert gnss_numbers.read_block(text, gnss_numbers.LINK_BLOCK) == gnss_numbers.link_block()
+    assert docblock.read(text, gnss_numbers.LINK_BLOCK) == gnss_numbers.link_block()
 
 
 def test_js_thresholds_invert_the_effective_cn0() -> None:
@@ -27,4 +29,4 @@ def test_js_thresholds_invert_the_effective_cn0() -> None:
 @pytest.mark.slow
 def test_campaign_numbers_match_the_document() -> None:
     text = gnss_numbers.DOC.read_text(encoding="utf-8")
-    assert gnss_numbers.read_block(text, gnss_numbers.CAMPAIGN_BLOCK) == gnss_numbers.campaign_block(10)
+    assert docblock.read(text, gnss_numbers.CAMPAIGN_BLOCK) == gnss_numbers.campaign_block(10)

@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from uavctl import batch
+from uavctl import batch, docblock
 from uavctl.cli import main
 from uavctl.safe_yaml import MAX_BYTES, MAX_DEPTH, parse_yaml
 from uavctl.scenario import ScenarioError, load_scenario
@@ -385,7 +385,7 @@ def test_the_readme_performance_block_is_the_recorded_measurement():
     doc = json.loads(perf_doc.RECORD.read_text())
     assert len(doc["ratios"]) == len(doc["raw_rtf"]) == len(doc["full_rtf"]) == doc["repeats"]
     assert doc["cpu"] and doc["date"]
-    assert perf_doc.readme_block(perf_doc.README.read_text()) == perf_doc.block(doc)
+    assert docblock.read(perf_doc.README.read_text(), perf_doc.BLOCK) == perf_doc.render(doc)
 
 
 def test_the_readme_states_the_limits_the_reader_applies():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from uavctl import batch
+from uavctl import batch, docblock
 from uavctl.flight import fly
 from uavctl.flightlog import FlightLog
 from uavctl.lockstep import FlightSpec, LockstepFlight, LockstepGroup, fly_lockstep
@@ -229,4 +229,4 @@ def test_the_readme_lockstep_block_is_the_recorded_measurement():
     doc, wall = lockstep_doc.records()
     assert sorted((r["n"], r["threads"]) for r in doc["rows"]) == [(n, t) for n in (1, 16, 64, 256) for t in (1, 2)]
     assert all(r["ratio"] == pytest.approx(r["rtf_per_vehicle"] / r["raw_rtf"]) for r in doc["rows"])
-    assert lockstep_doc.readme_block(lockstep_doc.README.read_text()) == lockstep_doc.block(doc, wall)
+    assert docblock.read(lockstep_doc.README.read_text(), lockstep_doc.BLOCK) == lockstep_doc.render(doc, wall)

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from uavctl import docblock
+
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 import randomize_numbers
 
@@ -23,7 +25,7 @@ def _data() -> dict:
                          ids=["README.md", "randomization.md"])
 def test_the_block_matches_the_committed_rows(doc: Path, failures: bool) -> None:
     text = doc.read_text(encoding="utf-8")
-    assert randomize_numbers.read_block(text) == randomize_numbers.render(_data(), failures), (
+    assert docblock.read(text, randomize_numbers.BLOCK) == randomize_numbers.render(_data(), failures), (
         f"{doc.name}'s randomized-fleet block is stale: run python tools/randomize_numbers.py"
     )
 
@@ -34,12 +36,6 @@ def test_the_rows_are_the_sweeps_runs() -> None:
         "scenarios/sweeps/randomized_fleet.yaml changed: run python tools/randomize_numbers.py --write"
     )
     assert all(r["physical"] is not None for r in rows)  # every flight was randomized
-
-
-def test_replace_block_swaps_only_the_marked_part() -> None:
-    text = "a\n<!-- randomize-numbers:start -->\nold\n<!-- randomize-numbers:end -->\nb\n"
-    out = randomize_numbers.replace_block(text, "new", Path("x.md"))
-    assert out == "a\n<!-- randomize-numbers:start -->\nnew\n<!-- randomize-numbers:end -->\nb\n"
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from pyulog import ULog
 
+from uavctl import docblock
 from uavctl.estimation import EkfConfig
 from uavctl.replay import PX4_NOISE_PARAMS, ReplayError, format_table, px4_noise, px4_settled_from, run_replay
 
@@ -107,7 +108,7 @@ def test_real_log_against_px4_ekf2(real) -> None:
 
 def test_readme_block_is_the_replay(real) -> None:
     text = replay_numbers.README.read_text(encoding="utf-8")
-    assert replay_numbers.read_block(text) == replay_numbers.render(real), (
+    assert docblock.read(text, replay_numbers.BLOCK) == replay_numbers.render(real), (
         "README.md's replay block is stale: run python tools/replay_numbers.py --write"
     )
 

@@ -13,8 +13,9 @@ import argparse
 import json
 from pathlib import Path
 
+from uavctl import docblock
 from uavctl.atomic import write_text
-from uavctl.report_campaign import fig_survival, markdown, readme_block, replace_block, summarize
+from uavctl.report_campaign import BLOCK, fig_survival, markdown, readme_block, summarize
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "docs" / "campaign.json"
@@ -45,8 +46,7 @@ def main() -> None:
         ["# Fault campaign", "", "![survival](campaign_survival.png)", "", *markdown(data["after"], data["before"]),
          "", "## Flights not ok", "",
          *[f"- {cell}: {', '.join(c['not_ok'])}" for cell, c in data["after"]["cells"].items() if c["not_ok"]]]) + "\n")
-    readme = ROOT / "README.md"
-    write_text(readme, replace_block(readme.read_text(encoding="utf-8"), readme_block(data)))
+    docblock.write(ROOT / "README.md", BLOCK, readme_block(data))
     print(f"wrote {DATA}, docs/campaign.md, docs/campaign_survival.png, README.md")
 
 

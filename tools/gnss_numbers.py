@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from uavctl import docblock
 from uavctl.gnss import link
 from uavctl.gnss.receiver import ReceiverConfig
 
@@ -149,19 +149,6 @@ def campaign_block(seeds: int) -> str:
     return "\n".join(lines)
 
 
-def replace_block(text: str, name: str, body: str) -> str:
-    """`text` with the block between <!-- name:start --> and <!-- name:end --> replaced by `body`."""
-    pattern = re.compile(rf"(<!-- {name}:start -->\n).*?(\n<!-- {name}:end -->)", re.S)
-    if not pattern.search(text):
-        raise SystemExit(f"{DOC}: no <!-- {name}:start --> ... <!-- {name}:end --> block")
-    return pattern.sub(lambda m: m.group(1) + body + m.group(2), text)
-
-
-def read_block(text: str, name: str) -> str:
-    m = re.search(rf"<!-- {name}:start -->\n(.*?)\n<!-- {name}:end -->", text, re.S)
-    return m.group(1) if m else ""
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--campaign", action="store_true", help="fly the scenarios over seeds too")
@@ -174,12 +161,8 @@ def main() -> int:
     for body in blocks.values():
         print(body, end="\n\n")
     if args.write:
-        from uavctl.atomic import write_text
-
-        text = DOC.read_text(encoding="utf-8")
         for name, body in blocks.items():
-            text = replace_block(text, name, body)
-        write_text(DOC, text)
+            docblock.write(DOC, name, body)
     return 0
 
 

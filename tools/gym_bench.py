@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import statistics
 import sys
 import time
@@ -39,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from machine import cpu_model  # noqa: E402  (tools/ is on sys.path when run)
 
 import uavctl.gym  # noqa: E402, F401  (registers the ids)
-from uavctl.atomic import write_text  # noqa: E402
+from uavctl import docblock  # noqa: E402
 from uavctl.flight import Flight  # noqa: E402
 from uavctl.gym.env import UavctlEnv  # noqa: E402
 from uavctl.gym.policy import FEATURE_SCALE  # noqa: E402
@@ -156,14 +155,8 @@ def main() -> None:
     text = "\n".join(lines)
     print(text)
     if args.readme:
-        readme = ROOT / "README.md"
         command = f"$ python tools/gym_bench.py --control-hz {hz}"
-        block = f"<!-- gym-bench:start -->\n```\n{command}\n{text}\n```\n<!-- gym-bench:end -->"
-        old = readme.read_text(encoding="utf-8")
-        new, n = re.subn(r"<!-- gym-bench:start -->.*?<!-- gym-bench:end -->", lambda _: block, old, flags=re.S)
-        if n != 1:
-            sys.exit("README.md: no <!-- gym-bench:start --> ... <!-- gym-bench:end --> block to write into")
-        write_text(readme, new)
+        docblock.write(ROOT / "README.md", "gym-bench", f"```\n{command}\n{text}\n```")
         print("wrote README.md")
 
 

@@ -1,7 +1,8 @@
 """The README's lockstep block, generated from docs/lockstep.json (written by `tools/bench.py --lockstep --record`)
 and docs/lockstep_walltime.json (written by `tools/lockstep_walltime.py --record`).
 
-Standard library only, so that the test comparing the README with the record times nothing.
+Nothing heavy is imported (the standard library and uavctl.docblock), so that the test comparing the README
+with the record times nothing.
 
     python tools/lockstep_doc.py      # rewrite the README block from docs/lockstep.json
 """
@@ -12,11 +13,13 @@ import json
 from pathlib import Path
 from typing import Any
 
+from uavctl import docblock
+
 ROOT = Path(__file__).resolve().parent.parent
 RECORD = ROOT / "docs" / "lockstep.json"
 WALLTIME = ROOT / "docs" / "lockstep_walltime.json"
 README = ROOT / "README.md"
-START, END = "<!-- lockstep:start -->", "<!-- lockstep:end -->"
+BLOCK = "lockstep"  # README.md's <!-- lockstep:start --> ... :end --> (uavctl.docblock)
 TARGET_RATIO, TARGET_THREADS = 0.5, 1.8  # issue 17: at N = 64, one core; and 2 threads over 1
 
 
@@ -78,20 +81,9 @@ def records() -> tuple[dict[str, Any], dict[str, Any] | None]:
     return doc, wall
 
 
-def block(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
-    return f"{START}\n{render(doc, wall)}\n{END}"
-
-
-def readme_block(text: str) -> str:
-    """The lockstep block as it is in the README text (markers included)."""
-    start, end = text.index(START), text.index(END) + len(END)
-    return text[start:end]
-
-
 def update_readme(readme: Path = README) -> None:
     """Rewrite the README's block from the records on disk."""
-    text = readme.read_text(encoding="utf-8")
-    readme.write_text(text.replace(readme_block(text), block(*records())), encoding="utf-8")
+    docblock.write(readme, BLOCK, render(*records()))
 
 
 def main() -> None:

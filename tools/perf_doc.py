@@ -1,7 +1,7 @@
 """The README's Performance block, generated from docs/performance.json (written by tools/bench.py).
 
-No imports beyond the standard library, so that the test that compares the README with the recorded
-measurements never times anything and loads nothing heavy.
+Nothing heavy is imported (the standard library and uavctl.docblock), so that the test that compares the
+README with the recorded measurements never times anything.
 
     python tools/perf_doc.py          # rewrite the README block from docs/performance.json
 """
@@ -13,10 +13,12 @@ import statistics
 from pathlib import Path
 from typing import Any
 
+from uavctl import docblock
+
 ROOT = Path(__file__).resolve().parent.parent
 RECORD = ROOT / "docs" / "performance.json"
 README = ROOT / "README.md"
-START, END = "<!-- performance:start -->", "<!-- performance:end -->"
+BLOCK = "performance"  # README.md's <!-- performance:start --> ... :end --> (uavctl.docblock)
 
 
 def _range(values: list[float], fmt: str) -> str:
@@ -39,19 +41,8 @@ def render(doc: dict[str, Any]) -> str:
     )
 
 
-def block(doc: dict[str, Any]) -> str:
-    return f"{START}\n{render(doc)}\n{END}"
-
-
-def readme_block(text: str) -> str:
-    """The Performance block as it is in the README text (markers included)."""
-    start, end = text.index(START), text.index(END) + len(END)
-    return text[start:end]
-
-
 def update_readme(doc: dict[str, Any], readme: Path = README) -> None:
-    text = readme.read_text(encoding="utf-8")
-    readme.write_text(text.replace(readme_block(text), block(doc)), encoding="utf-8")
+    docblock.write(readme, BLOCK, render(doc))
 
 
 def main() -> None:

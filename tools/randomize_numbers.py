@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -165,33 +164,19 @@ def _ok_metric(row: dict, path: str) -> float | None:
     return row["metrics"][path] if row["outcome"] == "ok" else None
 
 
-_PATTERN = re.compile(rf"(<!-- {BLOCK}:start -->\n)(.*?)(<!-- {BLOCK}:end -->)", re.S)
-
-
-def replace_block(text: str, body: str, where: Path) -> str:
-    """`text` with the lines between the block's markers replaced by `body`."""
-    if not _PATTERN.search(text):
-        raise SystemExit(f"{where}: no <!-- {BLOCK}:start --> ... <!-- {BLOCK}:end --> block")
-    return _PATTERN.sub(lambda m: m.group(1) + body + "\n" + m.group(3), text)
-
-
-def read_block(text: str) -> str:
-    m = _PATTERN.search(text)
-    return m.group(2).removesuffix("\n") if m else ""
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="fly the sweep and write docs/randomization.json")
     ap.add_argument("--workers", type=int, default=1)
     args = ap.parse_args()
+    from uavctl import docblock
     from uavctl.atomic import write_text
 
     if args.write:
         write_text(DATA, json.dumps(fly_fleet(args.workers), indent=1, sort_keys=True) + "\n")
     data = json.loads(DATA.read_text(encoding="utf-8"))
     for path, body in ((README, render(data)), (DOC, render(data, failures=True))):
-        write_text(path, replace_block(path.read_text(encoding="utf-8"), body, path))
+        docblock.write(path, BLOCK, body)
     print(render(data, failures=True))
     return 0
 

@@ -10,7 +10,6 @@ and the sensors"; tests/test_replay.py replays the log and fails when the block 
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 import textwrap
 from pathlib import Path
@@ -22,7 +21,6 @@ LOG = ROOT / "tests" / "data" / "px4_bench_fmuv4pro.ulg"
 README = ROOT / "README.md"
 BLOCK = "replay"
 WIDTH = 110  # characters per README line, as the rest of the README
-_PATTERN = re.compile(rf"(<!-- {BLOCK}:start -->\n)(.*?)(<!-- {BLOCK}:end -->)", re.S)
 _NAMES = {
     "raw_baro": "raw barometer",
     "ekf": "our EKF, PX4 EKF2's sensor noise",
@@ -91,28 +89,16 @@ def render(result) -> str:
     return "\n".join(line if line.startswith("|") else textwrap.fill(line, WIDTH) for line in lines)
 
 
-def replace_block(text: str, body: str) -> str:
-    """`text` with the lines between the block's markers replaced by `body`."""
-    if not _PATTERN.search(text):
-        raise SystemExit(f"{README}: no <!-- {BLOCK}:start --> ... <!-- {BLOCK}:end --> block")
-    return _PATTERN.sub(lambda m: m.group(1) + body + "\n" + m.group(3), text)
-
-
-def read_block(text: str) -> str:
-    m = _PATTERN.search(text)
-    return m.group(2).removesuffix("\n") if m else ""
-
-
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", action="store_true", help="write the block into README.md")
     args = ap.parse_args()
-    from uavctl.atomic import write_text
+    from uavctl import docblock
     from uavctl.replay import run_replay
 
     body = render(run_replay(LOG))
     if args.write:
-        write_text(README, replace_block(README.read_text(encoding="utf-8"), body))
+        docblock.write(README, BLOCK, body)
     print(body)
     return 0
 
