@@ -188,6 +188,26 @@ def test_batch_lockstep_and_per_flight_write_identical_result_files(plugin_modul
             assert a == (outs["solo"] / run.run_id / f).read_bytes(), (run.run_id, f)
 
 
+def test_compare_in_lockstep_writes_the_files_it_writes_one_by_one(tmp_path, monkeypatch):
+    from uavctl import compare
+    from uavctl.compare import fly_all
+
+    group = batch.execute_group
+    scn, path = scenario_from_dict(SHORT), tmp_path / "short.yaml"
+    path.write_text(yaml.safe_dump(SHORT), encoding="utf-8")
+    seeds = list(range(1, 9))  # 16 runs: groups of 2 on one worker (plan.TASKS_PER_WORKER)
+    called = []
+    monkeypatch.setattr(compare, "execute_group", lambda runs, out: called.append(len(runs)) or group(runs, out))
+    results = {size: fly_all(scn, path, ["pid", "adrc"], ["ekf"], seeds, tmp_path / f"g{size}", recording=False,
+                             lockstep=size) for size in (4, 1)}
+    assert called == [2] * 8
+    assert [(r["controller"], r["seed"]) for r in results[4]] == [(r["controller"], r["seed"]) for r in results[1]]
+    for r in results[1]:
+        run = f"{r['controller']}-ekf-s{r['seed']}"
+        for f in ("result.json", "flight.npz"):
+            assert (tmp_path / "g4" / run / f).read_bytes() == (tmp_path / "g1" / run / f).read_bytes(), (run, f)
+
+
 def test_cli_lockstep_options_are_checked(tmp_path, capsys):
     from uavctl.cli import main as cli_main
 

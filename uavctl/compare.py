@@ -10,11 +10,13 @@ own columns; compare.json holds the same rows and every run's result.
 from __future__ import annotations
 
 import csv
+import itertools
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 from uavctl.atomic import atomic_path, write_json
+from uavctl.batch import RunSpec, execute_group, execute_run
 from uavctl.lockstep.plan import plan_groups
 from uavctl.report_table import KEY_METRICS, lookup, number
 from uavctl.runner import run_to_dir
@@ -25,37 +27,14 @@ COLUMNS = ("controller", "estimator", "metric", "path", "n", "missing", "mean", 
            "diff_mean", "diff_ci_low", "diff_ci_high", "diff_p_wilcoxon")
 
 
-def _one(args: tuple[Scenario, Path, str, str, int, str, bool]) -> dict[str, Any]:
-    scn, out, controller, estimator, seed, scenario_file, recording = args
-    return run_to_dir(scn, out, controller, estimator, seed, recording=recording, scenario_file=scenario_file)
-
-
-class _Job(NamedTuple):
-    scenario: Scenario
-    out: Path
-    controller: str
-    estimator: str
-    seed: int
-    scenario_file: str
-    recording: bool
-
-
-def _group(jobs: list[_Job]) -> list[dict[str, Any]]:
-    """Fly `jobs` as one lockstep group (uavctl.lockstep), each written as `_one` writes it; their results."""
-    from uavctl.lockstep import FlightSpec, fly_lockstep
-    from uavctl.runner import write_run
-
-    results: list[dict[str, Any] | None] = [None] * len(jobs)
-
-    def done(i: int, log: Any, exc: BaseException | None) -> None:
-        if exc is not None:
-            raise exc
-        j = jobs[i]
-        results[i] = write_run(j.scenario, log, j.out, j.recording, j.scenario_file)
-
-    fly_lockstep([FlightSpec(j.scenario, j.controller, j.estimator, j.seed) for j in jobs], done,
-                 group_size=len(jobs))
-    return [r for r in results if r is not None]
+def _task(group: list[RunSpec], out: str) -> list[dict[str, Any]]:
+    """Fly one planned group, a run alone or a lockstep group, into `out` as `uavctl batch` does; their
+    results. A run that fails raises: a comparison needs every seed."""
+    statuses = [execute_run(group[0], out, run_to_dir)] if len(group) == 1 else execute_group(group, out)
+    for run, status in zip(group, statuses, strict=True):
+        if status["status"] != "done":
+            raise RuntimeError(f"{Path(out) / run.run_id}: {status['error']}\n{status.get('traceback', '')}")
+    return [status["result"] for status in statuses]
 
 
 def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimators: list[str], seeds: list[int],
@@ -66,7 +45,7 @@ def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimato
     same results as one by one; 1 (the default: docs/lockstep.md says why): each run on its own.
     """
     jobs = [
-        _Job(scn, out / f"{c}-{e}-s{s}", c, e, s, str(scenario_file), recording)
+        RunSpec(f"{c}-{e}-s{s}", str(scenario_file), scn, c, e, s, recording=recording)
         for c in controllers
         for e in estimators
         for s in seeds
@@ -76,15 +55,11 @@ def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimato
     order = {id(j): i for i, j in enumerate(jobs)}
     if workers > 1:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            done = list(pool.map(_task, groups))
+            done = list(pool.map(_task, groups, itertools.repeat(str(out))))
     else:
-        done = [_task(g) for g in groups]
+        done = [_task(g, str(out)) for g in groups]
     by_job = {order[id(j)]: r for g, rs in zip(groups, done, strict=True) for j, r in zip(g, rs, strict=True)}
     return [by_job[i] for i in range(len(jobs))]
-
-
-def _task(group: list[_Job]) -> list[dict[str, Any]]:
-    return [_one(tuple(group[0]))] if len(group) == 1 else _group(group)  # type: ignore[arg-type]
 
 
 def by_seed(results: list[dict[str, Any]], controller: str, estimator: str, path: str,
