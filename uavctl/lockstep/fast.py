@@ -11,9 +11,9 @@ out; so the result is bit-identical by construction, and `tests/test_lockstep.py
 does not qualify at a tick (an interference window on the IMU, a frozen accelerometer, a new noise or
 output block to draw, a plug-in, a truth-attitude flight) is visited in Python as a solo flight is.
 
-The Python objects keep their state: `export(ids)` copies what the kernel needs from them after the Python
-visits of a tick, and `sync(ids)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's
-counters, the noise rows consumed) before the next ones. Those are the stages' private fields: a change in
+The Python objects keep their state: `export(i)` copies what the kernel needs from them after each Python
+visit, and `sync(i)` writes the kernel's results back (the AHRS estimate on the bus, the IMU's counters,
+the noise rows consumed) before the next one. Those are the stages' private fields: a change in
 `Navigation.sense`, `AttitudeControl.step`, `Ahrs.update` or the IMU's sampling must be mirrored here
 (the bit-identity tests fail otherwise).
 """
@@ -49,10 +49,6 @@ from uavctl.sensors import _IMU_ROWS, _imu_clean
 PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the vehicle is always visited in Python)
 _KINDS = {PidAttitude: PID, AdrcAttitude: ADRC, LinearAdrcAttitude: LADRC}
 _NO_TICK = np.iinfo(np.int64).max  # "never" for the tick arrays (math.inf in the Python objects)
-# the ints columns `export` writes (j, blocked, accel repeats, has a last accel, pending, estimator count,
-# j at the export, AHRS aligned) and those `sync` clears (froze now, pending, attitude control ran)
-_EXPORTED_INTS = np.array([0, 1, 3, 5, 7, 10, 11, 12])
-_CLEARED_INTS = np.array([6, 7, 13])
 
 
 def noise_row(c: int) -> int:
@@ -189,7 +185,7 @@ class FastPath:
         self.pend = np.zeros((n, min(self._quiet) // s.imu + 1, 6))
         self.kernel_visits = 0  # vehicle-ticks flown by the kernel (the others were visited in Python)
         self._blocks: list[np.ndarray | None] = [None] * n  # the noise block each row of `noise` copies
-        kinds = self._kinds = [self._kind(f) for f in flights]
+        kinds = [self._kind(f) for f in flights]
         first = {kind: next((f for f, kd in zip(flights, kinds, strict=True) if kd == kind), None)
                  for kind in (PID, ADRC, LADRC)}
 
@@ -263,75 +259,72 @@ class FastPath:
         self.kernel_visits += len(ids) - n
         return self.left[:n]
 
-    def export(self, ids: Sequence[int]) -> None:
-        """After the Python visits of flights `ids`: the state the kernel reads, from the flights' objects
-        (gathered in lists, then written into the arrays in one assignment per array)."""
-        ids = [i for i in ids if self._kinds[i]]
-        if not ids:
+    def export(self, i: int) -> None:
+        """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
+        f = self.flights[i]
+        it = self.ints[i]
+        if not it[2]:
             return
-        ticks, ints, floats, lasts, sps = [], [], [], [], []
-        for i in ids:
-            f = self.flights[i]
-            suite = f.sensors
-            imu, nav, bus = suite._imu, f.navigation, f.bus
-            ticks.append((_tick(imu.next_k), _tick(suite._slow_next_k), _tick(f.next_guide),
-                          _tick(f.disturbances.next_k)))
-            fr = nav._freeze
-            last = fr._last
-            j = imu._j
-            ints.append((j, nav._accel_frozen, fr._repeats, last is not None, 0, nav._acc_n, j, f.ahrs._aligned))
-            lasts.append(last if last is not None else (0.0, 0.0, 0.0))  # read only with "has a last accel"
-            floats.append((bus.collective, nav._acc_up, nav._acc_x, nav._acc_y))
-            sps.append(bus.sp_euler)
-            total = imu._noise.total
-            if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
-                self._blocks[i] = total
-                self.noise[i, : len(total)] = total
-        rows = np.array(ids, dtype=np.int64)
-        self.ticks[rows, :4] = ticks
-        self.ints[np.ix_(rows, _EXPORTED_INTS)] = ints
-        self.last_acc[rows] = lasts
-        self.floats[rows, :4] = floats
-        self.sp[rows] = sps
+        suite = f.sensors
+        imu, nav, bus = suite._imu, f.navigation, f.bus
+        tk = self.ticks[i]
+        tk[0] = _tick(imu.next_k)
+        tk[1] = _tick(suite._slow_next_k)
+        tk[2] = _tick(f.next_guide)
+        tk[3] = _tick(f.disturbances.next_k)
+        it[0] = it[11] = imu._j
+        fr = nav._freeze
+        it[3] = fr._repeats
+        last = fr._last
+        it[5] = last is not None
+        if last is not None:
+            self.last_acc[i] = last
+        it[1] = nav._accel_frozen
+        it[12] = f.ahrs._aligned
+        it[7] = 0
+        it[10] = nav._acc_n
+        fl = self.floats[i]
+        fl[0], fl[1], fl[2], fl[3] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
+        self.sp[i] = bus.sp_euler
+        total = imu._noise.total
+        if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
+            self._blocks[i] = total
+            self.noise[i, : len(total)] = total
 
-    def sync(self, ids: Sequence[int]) -> None:
-        """Before the Python visits of flights `ids`: what the kernel did since the last export, into their
-        objects. The estimates, torques and thrusts handed to them are rows of fresh copies (nothing writes
-        them again), as the solo path hands fresh arrays."""
-        rows = np.array(ids, dtype=np.int64)
-        ints = self.ints[rows].tolist()
-        if not any(it[7] for it in ints):
+    def sync(self, i: int) -> None:
+        """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
+        it = self.ints[i]
+        m = int(it[7])
+        if m == 0:
             return
-        floats, lasts, next_imu = self.floats[rows].tolist(), self.last_acc[rows].tolist(), self.ticks[rows, 0]
-        est, torque, thrusts = self.est[rows], self.torque[rows], self.thrusts[rows]
-        for r, i in enumerate(ids):
-            it = ints[r]
-            m = it[7]
-            if m == 0:
-                continue
-            f = self.flights[i]
-            imu, nav, bus = f.sensors._imu, f.navigation, f.bus
-            advance = imu._noise.advance
-            for _ in range(m):
-                advance()
-            j0 = it[11]
-            imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats)
-            imu._j = j0 + m
-            imu._next_sample = imu.next_k = int(next_imu[r])
-            fr = nav._freeze
-            fr._repeats = it[3]
-            fr._last = tuple(lasts[r])
-            fl = floats[r]
-            nav._acc_up, nav._acc_x, nav._acc_y = fl[1], fl[2], fl[3]
-            nav._acc_n = it[10]
-            if it[6]:  # the accelerometer froze at the last fast tick
-                nav._accel_frozen = True
-                if nav._ekf is not None:
-                    nav._ekf.set_accel_stuck(True)
-            o = f.ahrs._out = est[r]
-            att = bus.att = _message(fl[4], o, o.item(_O_ACC_W + 2), "ahrs")
-            if it[13]:  # attitude control ran (not in the hold phase)
-                stage = f.attitude
-                stage._att, stage._stale = att, 0
-                bus.torque, bus.thrusts = torque[r], thrusts[r]
-        self.ints[np.ix_(rows, _CLEARED_INTS)] = 0
+        f = self.flights[i]
+        suite = f.sensors
+        imu, nav, bus = suite._imu, f.navigation, f.bus
+        advance = imu._noise.advance
+        for _ in range(m):
+            advance()
+        j0 = int(it[11])
+        imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats them)
+        imu._j = j0 + m
+        imu._next_sample = imu.next_k = int(self.ticks[i, 0])
+        fr = nav._freeze
+        fr._repeats = int(it[3])
+        fr._last = tuple(self.last_acc[i].tolist())
+        fl = self.floats[i]
+        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(1), fl.item(2), fl.item(3)
+        nav._acc_n = int(it[10])
+        if it[6]:  # the accelerometer froze at the last fast tick
+            it[6] = 0
+            nav._accel_frozen = True
+            if nav._ekf is not None:
+                nav._ekf.set_accel_stuck(True)
+        o = self.est[i].copy()
+        f.ahrs._out = o
+        att = bus.att = _message(fl.item(4), o, o.item(_O_ACC_W + 2), "ahrs")
+        if it[13]:  # attitude control ran (not in the hold phase)
+            it[13] = 0
+            stage = f.attitude
+            stage._att, stage._stale = att, 0
+            bus.torque = self.torque[i].copy()
+            bus.thrusts = self.thrusts[i].copy()
+        it[7] = 0

@@ -79,7 +79,8 @@ class LockstepGroup:
             active.append(i)
         fast = self.fast = FastPath(flights, physics.ctrl, physics.sensordata) if self._fast and active else None
         if fast is not None:
-            fast.export(active)
+            for i in active:
+                fast.export(i)
         ids = self._ids(active)
         every = np.array(active, dtype=np.int64)
         dt = s.dt_s
@@ -88,13 +89,14 @@ class LockstepGroup:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
             row = fast.candidate(k, end) if fast is not None else -1
-            left = fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active
-            if fast is not None:  # the kernel's results since their last visit, into the objects
-                fast.sync(left)
-            for i in left:
+            for i in (fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active):
                 try:
+                    if fast is not None:
+                        fast.sync(i)
                     if visits[i](k):
                         ended.append(i)
+                    elif fast is not None:
+                        fast.export(i)
                 except PluginError as exc:  # as the solo loop: a failing plug-in is the run's outcome
                     flights[i].plugin_failed(exc, k)
                     ended.append(i)
@@ -102,8 +104,6 @@ class LockstepGroup:
                     flights[i].done = True
                     failed.append(i)
                     on_done(i, None, exc)
-            if fast is not None:  # the visited flights' state, for the kernel
-                fast.export([i for i in left if not flights[i].done])
             if ended or failed:
                 for i in ended:
                     self._finish(i, k, on_done)
