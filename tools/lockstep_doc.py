@@ -59,7 +59,8 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     if wall is not None:
         def both(name: str) -> str:
             a, b = wall[f"{name}_per_flight_s"], wall[f"{name}_lockstep_s"]
-            how = "faster" if a > b else "slower"
+            # one timing each: a few per cent either way is this machine's run-to-run noise, not a result
+            how = "faster" if a > 1.05 * b else "slower" if b > 1.05 * a else "the same within the noise"
             return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups of 16 ({a / b:.2f}×: {how})"
 
         lines += [
