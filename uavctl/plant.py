@@ -166,8 +166,10 @@ class Plant:
             for n in ("pos", "linvel", "quat", "gyro", "accel")
         )
         self._range_adr = int(m.sensor("sonar").adr[0])
-        self._ctrl = d.ctrl  # views kept once: MuJoCo's accessors build a new array object per call
-        self._act = d.act
+        # views kept once (MuJoCo's accessors build a new array object per call); a lockstep RowPlant
+        # points them at its row of the batch, so the methods below serve both
+        self._ctrl, self._act = d.ctrl, d.act
+        self._qpos, self._qvel, self._qfrc, self._xfrc = d.qpos, d.qvel, d.qfrc_applied, d.xfrc_applied
         self._cos_max_tilt = math.cos(self.crash_limits.max_tilt_rad)
         # accel then gyro, one view when MuJoCo stores them next to each other (for `imu_truth_view`)
         acc_adr, gyro_adr = int(m.sensor("accel").adr[0]), int(m.sensor("gyro").adr[0])
@@ -233,14 +235,14 @@ class Plant:
         `reset` taking up any difference from the weight. `last`: the hold ends here, and the hand lets
         go (`release`) before the first free step.
         """
-        self.data.qpos[:] = self._start_qpos
-        self.data.qvel[:] = 0.0
+        self._qpos[:] = self._start_qpos
+        self._qvel[:] = 0.0
         if last:
             self.release()
 
     def release(self) -> None:
         """Take the holding hand's force (`reset`) off the vehicle."""
-        self.data.qfrc_applied[:] = 0.0
+        self._qfrc[:] = 0.0
 
     def rest_height_m(self) -> float:
         """z of the body origin when the vehicle stands level on flat ground at z = 0."""
@@ -268,8 +270,8 @@ class Plant:
 
     def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None:
         """External force (N) and torque (N·m) at the CoM, world frame, held until changed."""
-        self.data.xfrc_applied[self.body_id, :3] = force_w
-        self.data.xfrc_applied[self.body_id, 3:] = torque_w
+        self._xfrc[self.body_id, :3] = force_w
+        self._xfrc[self.body_id, 3:] = torque_w
 
     def set_payload(self, extra_mass_kg: float) -> None:
         """Add mass at the body's CoM (a payload the controllers are not told about)."""

@@ -56,28 +56,6 @@ class RowPlant(Plant):
             raise RuntimeError("a lockstep plant is stepped by its group's batch")
         super().step(n)
 
-    def hold(self, last: bool = False) -> None:
-        if self._physics is None:
-            super().hold(last)
-            return
-        self._qpos[:] = self._start_qpos
-        self._qvel[:] = 0.0
-        if last:
-            self.release()
-
-    def release(self) -> None:
-        if self._physics is None:
-            super().release()
-            return
-        self._qfrc[:] = 0.0
-
-    def push(self, force_w: np.ndarray, torque_w: np.ndarray) -> None:
-        if self._physics is None:
-            super().push(force_w, torque_w)
-            return
-        self._xfrc[self.body_id, :3] = force_w
-        self._xfrc[self.body_id, 3:] = torque_w
-
     def _clock(self) -> float:
         return super()._clock() if self._physics is None else float(self._time[0])
 
