@@ -133,13 +133,7 @@ class ReferenceSelector:
 
     def active(self, t_s: float, healthy: dict[str, bool] | None = None) -> HeightSource:
         """The highest-priority available (and healthy, if `healthy` is given) source, or "none"."""
-        last_t, timeout = self._last_t, self._timeout
-        for source in SOURCE_PRIORITY:  # `available(source, t_s)`, inlined (it runs per estimator step)
-            last = last_t.get(source)
-            if last is None or t_s - last > timeout:
-                continue
-            if source == "ultrasonic" and not self._last_z[source] <= self._us_max:
-                continue
-            if healthy is None or healthy[source]:
+        for source in SOURCE_PRIORITY:
+            if self.available(source, t_s) and (healthy is None or healthy[source]):
                 return source
         return "none"
