@@ -396,16 +396,16 @@ class _Imu(_Sensor):
         )
         # quantization to the ADC LSB (an LSB of 0: not quantized)
         self._lsb = np.array([cfg.accel_lsb] * 3 + [cfg.gyro_lsb] * 3)
-        # the true specific force and rates as one (6,) array: a live view the plant may offer, else built
-        view = getattr(plant, "imu_truth_view", None)
-        self._view = view() if view is not None else None
+        self.rebind_truth()  # self._view: the true specific force and rates, (6,), if the plant offers a live view
         self._out = np.empty((_IMU_ROWS + 1, 6))
         self._halves: list[np.ndarray] = list(self._out.reshape(-1, 3))  # row r: accel 2r, gyro 2r + 1
         self._j = 1  # the row the next reading goes to
         self._first_block = True
 
     def rebind_truth(self) -> None:
-        """Take the plant's live truth view again (a lockstep plant moves its data into a batch row)."""
+        """Take the plant's live (6,) view of the true specific force and rates, or None if it offers none
+        (the readings are then built from its properties); again after a lockstep plant moved its data into a
+        batch row."""
         view = getattr(self._plant, "imu_truth_view", None)
         self._view = view() if view is not None else None
 
