@@ -57,6 +57,12 @@ Tau = Annotated[float, Field(ge=TAU_MIN_S, le=TAU_MAX_S)]
 # --- the scenario block --------------------------------------------------------------------------
 
 
+def _check_ordered(low: float, high: float, suffix: str, unit: str = "") -> None:
+    """A uniform range's bounds `low_<suffix>` <= `high_<suffix>` (ValueError naming both otherwise)."""
+    if high < low:
+        raise ValueError(f"high_{suffix}: {high}{unit} is below low_{suffix} {low}{unit} (allowed: >= low_{suffix})")
+
+
 class RelativeNormal(Strict):
     """factor = 1 + x, x ~ N(0, sd_frac²) truncated at ±3 sd; sd_frac in [0, 0.3] (factor in [0.1, 1.9])."""
 
@@ -73,8 +79,7 @@ class RelativeUniform(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> RelativeUniform:
-        if self.high_frac < self.low_frac:
-            raise ValueError(f"high_frac: {self.high_frac} is below low_frac {self.low_frac} (allowed: >= low_frac)")
+        _check_ordered(self.low_frac, self.high_frac, "frac")
         return self
 
 
@@ -87,8 +92,7 @@ class TauUniform(Strict):
 
     @model_validator(mode="after")
     def _ordered(self) -> TauUniform:
-        if self.high_s < self.low_s:
-            raise ValueError(f"high_s: {self.high_s} s is below low_s {self.low_s} s (allowed: >= low_s)")
+        _check_ordered(self.low_s, self.high_s, "s", " s")
         return self
 
 
