@@ -278,6 +278,7 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
         est.reset(z0)
     out = {name: np.empty((n_steps, 4)) for name in filters}  # z, vz, z_std, vz_std per step
     ekf = filters["ekf"][0]
+    sigmas = {sigma for _, sigma in filters.values()}  # each step's barometer heights, built once per sigma
     b3_std = np.full(n_steps, np.nan)  # m/s^2, 1-sigma of our EKF's accelerometer bias (state b3)
     a_lo = int(np.searchsorted(d.imu_t, t0, side="right"))
     b_lo = int(np.searchsorted(d.baro_t, t0, side="right"))
@@ -285,8 +286,10 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
         a_hi, b_hi = int(acc_idx[k]), int(baro_idx[k])
         acc = (acc_cum[a_hi] - acc_cum[a_lo]) / (a_hi - a_lo) if a_hi > a_lo else None
         t = float(step_t[k])
+        heights = {sigma: [from_baro(BaroSample(baro_t[j], baro_m[j]), sigma) for j in range(b_lo, b_hi)]
+                   for sigma in sigmas}
         for name, (est, sigma) in filters.items():
-            e = est.step(t, acc, [from_baro(BaroSample(baro_t[j], baro_m[j]), sigma) for j in range(b_lo, b_hi)])
+            e = est.step(t, acc, heights[sigma])
             out[name][k] = (e.z_m, e.vz_mps, e.z_std_m, e.vz_std_mps)
         if isinstance(ekf, AltitudeEkf):  # (a plug-in registered as "ekf" may not have its covariance)
             b3_std[k] = math.sqrt(ekf.covariance[B3, B3])
