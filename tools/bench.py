@@ -36,7 +36,7 @@ from uavctl.atomic import write_json
 from uavctl.flight import Flight
 from uavctl.mujoco_env import mujoco
 from uavctl.plant import Plant
-from uavctl.scenario import load_scenario
+from uavctl.scenario import Scenario, load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -51,13 +51,13 @@ def raw_rtf(model_path: str, sim_s: float) -> float:
     return sim_s / (time.perf_counter() - t0)
 
 
-def stack_rtf(scenario: Path, controller: str) -> float:
-    scn = load_scenario(scenario)
+def stack_rtf(scn: Scenario, controller: str) -> float:
+    """The full stack's real-time factor on `scn`: one flight's `run()` (begin, fly, finish), built untimed,
+    as a lockstep group's flights are (`lockstep_group`)."""
     flight = Flight(scn, controller, None, None)
     t0 = time.perf_counter()
     log = flight.run()
-    wall = time.perf_counter() - t0
-    return log.t_s[-1] / wall
+    return log.t_s[-1] / (time.perf_counter() - t0)
 
 
 LOCKSTEP_SCENARIO = ROOT / "scenarios" / "campaigns" / "phases" / "hover.yaml"
@@ -129,18 +129,11 @@ def lockstep_sweep(controller: str) -> dict:
                   f"raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
-    raw = raw_rtf(scn.vehicle.model, 5.0)
-    solo = stack_rtf_of(scn, controller)
+    stack_rtf(scn, controller)  # untimed: the solo path's first flight in a process loads its kernels
+    solo = statistics.median(stack_rtf(scn, controller) / raw_rtf(scn.vehicle.model, 5.0) for _ in range(3))
     return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,
-            "physics_hz": scn.rates_hz.physics, "rows": rows, "solo_ratio": solo / raw,
+            "physics_hz": scn.rates_hz.physics, "rows": rows, "solo_ratio": solo,
             "cpu": cpu_model(), "cpus": len(os.sched_getaffinity(0)), "date": datetime.date.today().isoformat()}
-
-
-def stack_rtf_of(scn, controller: str) -> float:
-    """The solo full stack's real-time factor on a loaded scenario."""
-    t0 = time.perf_counter()
-    log = Flight(scn, controller, None, None).run()
-    return log.t_s[-1] / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -163,13 +156,13 @@ def main() -> None:
         return
     scn = load_scenario(args.scenario)
     # One untimed flight first: the process loads (or, the first time ever, compiles) the numba kernels.
-    warm_up = stack_rtf(args.scenario, args.controller)
+    warm_up = stack_rtf(scn, args.controller)
     # Raw and full runs alternate, so that a change in the machine's speed (it is shared) hits both alike.
     load_before = os.getloadavg()[0]
     raw, full = [], []
     for _ in range(args.repeats):
         raw.append(raw_rtf(scn.vehicle.model, 10.0))
-        full.append(stack_rtf(args.scenario, args.controller))
+        full.append(stack_rtf(scn, args.controller))
     ratios = [f / r for f, r in zip(full, raw, strict=True)]
     print(f"scenario {scn.name} ({scn.duration_s:g} s simulated), controller {args.controller}, "
           f"physics {scn.rates_hz.physics} Hz, {args.repeats} repeats")

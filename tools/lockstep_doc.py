@@ -49,7 +49,8 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     ok2 = "reached" if gain >= TARGET_THREADS else "not reached"
     lines += [
         "",
-        f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step`. "
+        f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step` "
+        "(median of 3, each next to its own raw run, after an untimed first flight). "
         f"Target at N = 64 on one core: {TARGET_RATIO} of raw `mj_step`, {ok1} ({one['ratio']:.3f}); 2 threads "
         f"over 1 at N = 64: {TARGET_THREADS}×, {ok2} ({gain:.2f}×). The Python column is where the time goes: "
         "the 100 Hz stages (EKF with FDI, the other estimators, guidance, height control, logging) still run "
