@@ -35,15 +35,10 @@ METRICS = (
 )
 
 
-def _lookup(node: Any, path: str) -> Any:
-    for part in path.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
-    return node
-
-
 def _fly(run: Any) -> dict[str, Any]:
     from uavctl.flight import Flight
     from uavctl.metrics import flight_metrics
+    from uavctl.report_table import lookup
     from uavctl.runner import finite_or_none
 
     log = Flight(run.scenario, run.controller, run.estimator, run.seed).run()
@@ -56,7 +51,7 @@ def _fly(run: Any) -> dict[str, Any]:
         "outcome": log.outcome,
         "outcome_cause": log.outcome_cause,
         "outcome_time_s": log.outcome_time_s,
-        "metrics": {path: _lookup(metrics, path) for _, path, _ in METRICS},
+        "metrics": {path: lookup(metrics, path) for _, path, _ in METRICS},
         "physical": log.physical,
     }
 
