@@ -36,6 +36,15 @@ def _more_less(ratio: float) -> str:
     return "as much" if pct == 0 else f"{abs(pct)} % {'more' if pct > 0 else 'less'}"
 
 
+def half_stds(result, name: str) -> tuple[float, float]:
+    """The height std of series `name` over the first and the second half of the compared stretch."""
+    t, h = result.series[f"{name}/height"]
+    t_from = result.log_start_s + result.compare_from_s
+    mid = (t_from + t[-1]) / 2
+    first, second = (t >= t_from) & (t < mid), t >= mid
+    return float(np.std(h[first])), float(np.std(h[second]))
+
+
 def render(result) -> str:
     """The README paragraph and table for a `uavctl.replay.ReplayResult` of the bench log."""
     from uavctl.replay import ESTIMATOR_RATE_HZ, spread_ratios
@@ -57,12 +66,18 @@ def render(result) -> str:
         if not wider
         else f"so on this log our EKF's {' and '.join(wider)} spread is **not** at or below PX4 EKF2's."
     )
+    ours, px4 = half_stds(result, "ekf"), half_stds(result, "px4_ekf2")
+    halves = (
+        "in the second half ours is the narrower one" if ours[1] <= px4[1] else "ours is wider in the second half too"
+    )
     why = (
         " Where that comes from: our filter starts at the log's first sample, while PX4 EKF2 was already running "
         f"(the log starts {result.log_start_s:.1f} s after the board booted). With PX4's accelerometer noise our "
         f"1 s at-rest alignment learns the accelerometer bias only to σ = {b3_from:.3f} m/s² by the start of the "
         f"compared part, and it is still being learned there (σ = {b3_end:.3f} m/s² at the end of the log); a "
-        "bias error of that size moves the height until the barometer corrects it."
+        "bias error of that size moves the height until the barometer corrects it. Taken over the compared "
+        f"part's two halves, our height spreads {ours[0]:.3f} m then {ours[1]:.3f} m, PX4 EKF2's {px4[0]:.3f} m then "
+        f"{px4[1]:.3f} m: {halves}."
         if "height" in wider
         else ""
     )
