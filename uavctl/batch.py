@@ -733,6 +733,11 @@ def _locked(out: Path) -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def _runs_in(in_flight: dict[Future, tuple[list[RunSpec], float]]) -> int:
+    """How many runs the tasks in flight hold."""
+    return sum(len(task) for task, _ in in_flight.values())
+
+
 def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: RunFn, max_in_flight: int,
                 progress: Progress | None, summary_every_s: float, lockstep: int = 1,
                 lockstep_threads: int = 1) -> BatchResult:
@@ -756,33 +761,35 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
     progress = progress or LineProgress(sys.stderr)
     progress.start(len(todo), len(runs) - len(todo))
     outcome = BatchResult([], len(runs), len(runs) - len(todo))
-    in_flight: dict[Future, list[RunSpec]] = {}
-    submitted: dict[Future, float] = {}
+    in_flight: dict[Future, tuple[list[RunSpec], float]] = {}  # each task's runs and when it was submitted
     recorded: set[str] = set()  # runs with a summary row from this batch (a group's may come before its end)
 
-    def finish(fut: Future, task: list[RunSpec]) -> None:
-        submitted.pop(fut, None)
-        try:
-            statuses = fut.result()
-            statuses = [statuses] if isinstance(statuses, dict) else statuses
-        except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
-            statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
-                         "traceback": "".join(traceback.format_exception(exc))}] * len(task)
-        for run, status in zip(task, statuses, strict=True):
-            if run.run_id not in recorded:  # finish may be called again after a Ctrl-C in the middle of it
-                record(run, status)
+    def finish(fut: Future) -> None:
+        """Record the runs of the done task `fut` (none if it was cancelled), then forget the task."""
+        task, _ = in_flight[fut]
+        if not fut.cancelled():
+            try:
+                statuses = fut.result()
+                statuses = [statuses] if isinstance(statuses, dict) else statuses
+            except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
+                statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
+                             "traceback": "".join(traceback.format_exception(exc))}] * len(task)
+            for run, status in zip(task, statuses, strict=True):
+                if run.run_id not in recorded:  # finish may be called again after a Ctrl-C in the middle of it
+                    record(run, status)
+        del in_flight[fut]  # last: a Ctrl-C in the middle leaves the task to be finished again
 
     def look_in_groups() -> None:
         """Record the runs of flying groups that have written their result.json (a group reports to the
         driver only when all its runs are over; the summary follows the runs meanwhile)."""
-        for fut, task in in_flight.items():
+        for task, t_submitted in in_flight.values():
             if len(task) > 1:
                 for run in task:
                     if run.run_id not in recorded:
                         result = finished_result(out / run.run_id, run)
                         if result is not None:
                             record(run, {"status": "done", "result": result,
-                                         "elapsed_s": time.monotonic() - submitted[fut]})
+                                         "elapsed_s": time.monotonic() - t_submitted})
 
     def record(run: RunSpec, status: dict[str, Any]) -> None:
         recorded.add(run.run_id)
@@ -801,8 +808,7 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                 while len(in_flight) >= max_in_flight:
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        finish(fut, in_flight[fut])
-                        del in_flight[fut]
+                        finish(fut)
                     look_in_groups()
                 for run in task:
                     _prepare(out / run.run_id)
@@ -815,13 +821,11 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                     for run in task:
                         record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
                     continue
-                in_flight[fut] = task
-                submitted[fut] = time.monotonic()
+                in_flight[fut] = (task, time.monotonic())
             while in_flight:
                 done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
-                    finish(fut, in_flight[fut])
-                    del in_flight[fut]
+                    finish(fut)
                 look_in_groups()
         except KeyboardInterrupt:
             outcome.interrupted = True
@@ -829,17 +833,15 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                 if fut.cancel():
                     del in_flight[fut]
             if in_flight:
-                progress.note(f"interrupted: waiting for {sum(map(len, in_flight.values()))} runs in the air "
+                progress.note(f"interrupted: waiting for {_runs_in(in_flight)} runs in the air "
                               "(Ctrl-C again to abandon them)")
             try:
                 while in_flight:
                     done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                     for fut in done:
-                        if not fut.cancelled():
-                            finish(fut, in_flight[fut])
-                        del in_flight[fut]
+                        finish(fut)
             except KeyboardInterrupt:
-                outcome.abandoned = sum(len(t) for t in in_flight.values())
+                outcome.abandoned = _runs_in(in_flight)
     finally:
         summary.flush()
         progress.close()
