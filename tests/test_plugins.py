@@ -231,3 +231,25 @@ def test_the_examples_run(tmp_path):
         check_plugins(runs)  # the LQR builds and takes its dry call
     finally:
         sys.path.remove(str(ROOT))
+
+
+def test_module_class_plugins_import_from_the_current_directory_without_it_on_sys_path(tmp_path):
+    """The `uavctl` console script does not put the current directory on sys.path (`python -m` does):
+    a plug-in next to the user must still import, in `run` and in a batch's worker processes. `python -P`
+    starts without the directory on the path, as the console script does."""
+    (tmp_path / "labplugins.py").write_text(PLUGINS)
+    _scenario(tmp_path)
+    (tmp_path / "sweep.yaml").write_text(yaml.safe_dump({"scenarios": ["short.yaml"], "seeds": 2,
+                                                         "controllers": ["labplugins:Zero"]}))
+    code = "import sys; from uavctl.cli import main; sys.exit(main(sys.argv[1:]))"
+
+    def cli(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-P", "-c", code, *args], capture_output=True, text=True,
+                              env={"PYTHONPATH": str(ROOT)}, cwd=tmp_path, timeout=600)
+
+    out = cli("run", "short.yaml", "--controller", "labplugins:Zero", "--no-recording", "--out", "r")
+    assert out.returncode == 0, out.stderr
+    assert json.loads((tmp_path / "r" / "result.json").read_text())["controller"] == "labplugins:Zero"
+    out = cli("batch", "sweep.yaml", "--workers", "2", "--no-recording", "--quiet", "--out", "b")
+    assert out.returncode == 0, out.stderr
+    assert "2/2 runs finished" in out.stdout

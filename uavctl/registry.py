@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import re
+import sys
 from collections.abc import Iterable, Mapping
 from importlib import metadata
 from typing import TYPE_CHECKING, Any, TypeVar
@@ -133,12 +135,29 @@ def _qualname(obj: Any) -> str:
     return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
 
 
+def _import_module(module_name: str) -> Any:
+    """Import a plug-in's module, the current directory searched first, as `python -m uavctl.cli` does.
+
+    The `uavctl` console script's sys.path starts with its own bin folder, not the current directory, so
+    `examples.lqr_controller` would import with `python -m` and not with `uavctl`. The directory is the
+    process's own: a batch's pool workers have the driver's (forked, or set by multiprocessing's spawn),
+    and so does a Dask cluster started from the same folder; remote Dask workers need the module installed.
+    Built-ins (uavctl.*) are imported as they are.
+    """
+    if module_name.split(".")[0] != "uavctl":
+        cwd = os.getcwd()
+        if not any(os.path.abspath(p or os.curdir) == cwd for p in sys.path):
+            sys.path.insert(0, cwd)
+            importlib.invalidate_caches()
+    return importlib.import_module(module_name)
+
+
 def _import_class(kind: str, spec: str, name: str) -> type:
     """The class `spec` (module:Class) names; errors name the plug-in (`name`, and its spec if different)."""
     label = f"{kind} {name!r}" + (f" ({spec})" if name != spec else "")
     module_name, _, attr = spec.partition(":")
     try:
-        obj: Any = importlib.import_module(module_name)
+        obj: Any = _import_module(module_name)
     except Exception as exc:  # ImportError, or whatever the module raised while importing: name it
         why = f"{type(exc).__name__}: {exc}"
         raise PluginError(f"{label}: cannot import module {module_name!r}: {why}") from None
