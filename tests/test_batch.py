@@ -4,6 +4,7 @@ and real short flights on a local process pool and on a real local Dask cluster 
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import io
 import json
 import math
@@ -12,7 +13,7 @@ import signal
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -477,3 +478,39 @@ def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_p
     rows = batch.read_summary(out)
     assert 2 <= len(rows) < 4 * KILL_SEEDS
     assert {r["run_dir"] for r in rows} == {str(p.parent) for p in out.rglob("result.json")}
+
+
+SLOW_PLUGIN = '''
+import time
+import numpy as np
+
+class Slow:  # a valid controller that takes 50 ms per update once the flight is under way
+    def __init__(self, **kwargs):
+        pass
+    def update(self, setpoint_rad, att):
+        if att.t_s > 0.1:
+            time.sleep(0.05)
+        return np.zeros(3)
+    def reset(self):
+        pass
+'''
+
+
+def test_a_timed_out_plugin_run_is_a_timeout_not_its_error_and_is_flown_again(tmp_path, monkeypatch):
+    """A timeout is raised inside whatever code the run is in, a plug-in's update included: it must not
+    become that plug-in's error (outcome `error`, status done), and a resumed batch flies the run again."""
+    (tmp_path / "slowplug.py").write_text(SLOW_PLUGIN)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    scn = write_scenario(tmp_path / "a.yaml", "alpha")
+    runs = [dataclasses.replace(r, controller="slowplug:Slow", recording=False)
+            for r in batch.plan_runs([scn], seeds=1, run_timeout_s=2.0)]
+    out = tmp_path / "out"
+    with ThreadPoolExecutor(1) as ex:  # the deadline works in any thread
+        first = batch.run_batch(runs, out, ex, progress=Recorder(out))
+        [row] = first.rows
+        assert row["status"] == "timeout" and row["outcome"] is None
+        assert "2 s" in row["error"] and "attitude controller" not in row["error"]
+        assert not (out / row["run_id"] / "result.json").exists()
+        again = batch.run_batch(runs, out, ex, progress=Recorder(out))
+    assert again.skipped == 0 and [r["status"] for r in again.rows] == ["timeout"]
+    sys.modules.pop("slowplug", None)

@@ -68,8 +68,13 @@ class SweepError(ScenarioError):
     """
 
 
-class RunTimeout(Exception):
-    """Raised inside a run that exceeded its time limit."""
+class RunTimeout(BaseException):
+    """Raised inside a run that exceeded its time limit.
+
+    A BaseException (as KeyboardInterrupt): it is raised asynchronously in whatever code the run is in,
+    and the flight's `except Exception` handlers (a plug-in's failure becomes the run's outcome `error`)
+    must not take it for a failure of that code. Only execute_run and execute_group catch it.
+    """
 
 
 # --- the sweep file ---------------------------------------------------------------------------------
