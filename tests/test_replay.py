@@ -249,3 +249,52 @@ def test_real_log_cut_short_warns(tmp_path: Path) -> None:
     result = run_replay(path, None)
     assert any("ends early for the barometer" in w for w in result.warnings)
     assert "warning:" in format_table(result)
+
+
+def test_a_damaged_log_is_refused_naming_the_file(tmp_path: Path, capsys) -> None:
+    """Bytes of the real log overwritten (past its definitions): pyulog skips what it cannot parse and sets
+    file_corruption; the replay refuses the file instead of printing estimates made from garbage."""
+    data = bytearray(LOG.read_bytes())
+    rng = np.random.default_rng(1)
+    for offset in rng.integers(2000, len(data), 20):
+        data[offset] = rng.integers(0, 256)
+    path = tmp_path / "c1.ulg"
+    path.write_bytes(bytes(data))
+    with pytest.raises(ReplayError, match=r"c1\.ulg: the file is damaged: pyulog found corrupt data"):
+        run_replay(path, None)
+    from uavctl.cli import main
+
+    assert main(["replay", str(path)]) == 2
+    out = capsys.readouterr()
+    assert "c1.ulg: the file is damaged" in out.err and "Traceback" not in out.err
+    assert "Warning" not in out.out  # pyulog's own print is not passed on
+
+
+def test_impossible_sensor_values_are_refused_naming_topic_field_and_count(tmp_path: Path) -> None:
+    """Damage inside messages' payloads is invisible to pyulog (ULog has no checksums): values no sensor
+    gives are refused, each topic and field named with the number of samples."""
+    topics = real_topics()
+    topics["sensor_combined"]["accelerometer_m_s2"][[100, 200, 300], 2] = 4.6e19
+    topics["vehicle_air_data"]["baro_alt_meter"][5] = 1.8e28
+    path = tmp_path / "bad.ulg"
+    write_ulog(path, topics, PARAMS)
+    with pytest.raises(ReplayError) as err:
+        run_replay(path, None)
+    msg = str(err.value)
+    assert msg.startswith(f"{path}: the log is damaged")
+    assert "sensor_combined.accelerometer_m_s2: 3 of 2,373 samples outside [-2000, 2000] m/s^2 (e.g. 4.6e+19)" in msg
+    assert "vehicle_air_data.baro_alt_meter: 1 of" in msg and "1.8e+28" in msg
+    # timestamps that go back, and a hole no 250 Hz stream has (write_ulog sorts its rows: made here)
+    from dataclasses import replace
+
+    from uavctl.replay import _impossible_values, _read
+
+    d = _read(LOG)
+    att_t = d.att_t.copy()
+    att_t[50] = 0.0
+    imu_t = d.imu_t.copy()
+    imu_t[-1] += 3600.0
+    problems = _impossible_values(replace(d, att_t=att_t, imu_t=imu_t))
+    assert "vehicle_attitude.timestamp: goes back in time at 1 of 306 samples" in problems
+    assert any(p.startswith("sensor_combined.timestamp: a hole of 3.6e+03 s") for p in problems)
+    assert _impossible_values(d) == []

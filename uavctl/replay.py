@@ -22,6 +22,8 @@ the sensor whose topic holds no valid sample, and warns when a topic ends well b
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 from collections.abc import Mapping
@@ -50,6 +52,15 @@ GRAVITY = 9.81  # m/s^2, as the simulation; the filters' accelerometer bias abso
 _ACC = [f"accelerometer_m_s2[{i}]" for i in range(3)]
 _GYRO = [f"gyro_rad[{i}]" for i in range(3)]
 _TOPICS = ["sensor_combined", "vehicle_air_data", "sensor_baro", "vehicle_attitude", "vehicle_local_position"]
+# Bounds no working sensor reaches: a value beyond them is a damaged log, not a measurement. PX4's IMUs
+# saturate at 16-32 g and 2000-4000 deg/s, its barometers read 300-1100 hPa (about -700 to 9,000 m).
+MAX_ACCEL_MPS2 = 2000.0
+MAX_GYRO_RADPS = 100.0
+BARO_RANGE_M = (-1000.0, 15000.0)
+MAX_PX4_HEIGHT_M = 1e5  # m, PX4 EKF2's local height
+MAX_PX4_VZ_MPS = 1000.0
+QUAT_NORM_TOL = 0.01  # |‖q‖ - 1| of the log's attitude quaternion (PX4 logs it normalised)
+MAX_IMU_GAP_S = 10.0  # s, the longest hole in the 250 Hz accelerometer stream a replay coasts over
 
 
 class ReplayError(ValueError):
@@ -144,9 +155,13 @@ def _read(log_path: Path) -> _LogData:
     from pyulog import ULog  # imported here: `uavctl` commands that do not replay need not load it
 
     try:
-        ulog = ULog(str(log_path), _TOPICS)
+        with contextlib.redirect_stdout(io.StringIO()):  # pyulog prints its warnings; we raise our own
+            ulog = ULog(str(log_path), _TOPICS)
     except Exception as exc:  # pyulog raises bare Exceptions on bad files
         raise ReplayError(f"{log_path}: cannot read the ULog ({exc})") from exc
+    if ulog.file_corruption:  # a cut-short log (power lost mid-write) is not flagged, only damaged data
+        raise ReplayError(f"{log_path}: the file is damaged: pyulog found corrupt data in it (a message of "
+                          "unknown type or size, skipped while reading), so its samples cannot be trusted")
     topics = {d.name: d.data for d in ulog.data_list if d.multi_id == 0}
 
     sc = topics.get("sensor_combined")
@@ -207,8 +222,49 @@ def _read(log_path: Path) -> _LogData:
     px4 = (None, None, None)
     if lp is not None and "z" in lp and "vz" in lp:
         px4 = (lp["timestamp"] * 1e-6, -lp["z"].astype(float), -lp["vz"].astype(float))
-    return _LogData(imu_t, acc, gyro, np.asarray(baro_t, float), np.asarray(baro_m, float), baro_topic,
-                    att_t, att_q, *px4, dict(ulog.initial_parameters))  # fmt: skip
+    d = _LogData(imu_t, acc, gyro, np.asarray(baro_t, float), np.asarray(baro_m, float), baro_topic,
+                 att_t, att_q, *px4, dict(ulog.initial_parameters))  # fmt: skip
+    problems = _impossible_values(d)
+    if problems:
+        raise ReplayError(f"{log_path}: the log is damaged (values no sensor gives): " + "; ".join(problems))
+    return d
+
+
+def _impossible_values(d: _LogData) -> list[str]:
+    """What in the log no working sensor or estimator gives: each topic/field, how many samples, an example."""
+
+    def outside(name: str, values: np.ndarray | None, low: float, high: float, unit: str) -> str | None:
+        if values is None:
+            return None
+        v = np.asarray(values, float).reshape(len(values), -1)
+        bad = ~((v >= low) & (v <= high))  # NaN and infinity are outside too
+        rows = bad.any(axis=1)
+        if not rows.any():
+            return None
+        worst = v[bad][np.argmax(np.nan_to_num(np.abs(v[bad]), nan=np.inf))]
+        return (f"{name}: {int(rows.sum()):,} of {len(v):,} samples outside [{low:g}, {high:g}] {unit} "
+                f"(e.g. {worst:.3g})")
+
+    checks = [
+        outside("sensor_combined.accelerometer_m_s2", d.acc_frd, -MAX_ACCEL_MPS2, MAX_ACCEL_MPS2, "m/s^2"),
+        outside("sensor_combined.gyro_rad", d.gyro_frd, -MAX_GYRO_RADPS, MAX_GYRO_RADPS, "rad/s"),
+        outside(d.baro_topic, d.baro_m, *BARO_RANGE_M, "m"),
+        outside("vehicle_local_position.z", d.px4_height, -MAX_PX4_HEIGHT_M, MAX_PX4_HEIGHT_M, "m"),
+        outside("vehicle_local_position.vz", d.px4_vz, -MAX_PX4_VZ_MPS, MAX_PX4_VZ_MPS, "m/s"),
+    ]
+    if d.att_q is not None:
+        checks.append(outside("vehicle_attitude.q (its norm)", np.linalg.norm(d.att_q, axis=1),
+                              1.0 - QUAT_NORM_TOL, 1.0 + QUAT_NORM_TOL, ""))
+    for name, t in (("sensor_combined", d.imu_t), (d.baro_topic, d.baro_t), ("vehicle_attitude", d.att_t),
+                    ("vehicle_local_position", d.px4_t)):
+        back = 0 if t is None else int(np.count_nonzero(np.diff(t) < 0))
+        if back:
+            checks.append(f"{name}.timestamp: goes back in time at {back:,} of {len(t):,} samples")
+    gap = float(np.max(np.diff(d.imu_t), initial=0.0))
+    if gap > MAX_IMU_GAP_S:
+        checks.append(f"sensor_combined.timestamp: a hole of {gap:.3g} s between two samples "
+                      f"(more than {MAX_IMU_GAP_S:g} s)")
+    return [c for c in checks if c]
 
 
 def _accel_up_from_log_attitude(d: _LogData) -> np.ndarray:
