@@ -394,3 +394,29 @@ def test_the_readme_states_the_limits_the_reader_applies():
     text = " ".join((ROOT / "README.md").read_text().split())
     assert f"at most {MAX_BYTES // 1_000_000} MB, nested at most {MAX_DEPTH} levels" in text
     assert f"at most {MAX_NODES:,} values" in text
+
+
+# --- harden3: YAML 1.2 core schema, ... (a separate block: another helper also adds tests above) ---------
+
+
+def test_yaml_scalars_resolve_as_the_yaml_1_2_core_schema():
+    text = ("a: 1:30\nb: 010\nc: 0o10\nd: 0x10\ne: yes\nf: off\ng: True\nh: FALSE\ni: 1_000\nj: -7\nk: +3\n"
+            "l: 2024-01-02\nm: ~\nn: null\no: .NaN\np: -.inf\nq: 0b11\nr: 5.\ns: on\n")
+    data = parse_yaml(text, "x.yaml")
+    assert data == {"a": "1:30", "b": 10, "c": 8, "d": 16, "e": "yes", "f": "off", "g": True, "h": False,
+                    "i": "1_000", "j": -7, "k": 3, "l": "2024-01-02", "m": None, "n": None, "o": data["o"],
+                    "p": float("-inf"), "q": "0b11", "r": 5.0, "s": "on"}
+    assert data["o"] != data["o"]  # NaN
+    assert all(type(data[k]) is int for k in "bcdjk") and type(data["r"]) is float
+    assert parse_yaml("on: 1\nyes: 2\n", "x.yaml") == {"on": 1, "yes": 2}  # keys too (1.1 made them True)
+
+
+def test_check_refuses_a_yaml_1_1_sexagesimal_duration_and_reads_1_2_octal(tmp_path, capsys):
+    path = tmp_path / "s.yaml"
+    path.write_text("name: s\nduration_s: 1:30\n")
+    assert main(["check", str(path)]) == 2  # YAML 1.1 read this as 90 s
+    assert "duration_s" in capsys.readouterr().err
+    path.write_text("name: s\nduration_s: 3\nseed: 0o10\n")
+    assert load_scenario(path).seed == 8
+    path.write_text("name: s\nduration_s: 3\nseed: 010\n")
+    assert load_scenario(path).seed == 10

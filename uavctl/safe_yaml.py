@@ -1,8 +1,10 @@
 """Reading the user's YAML files (scenarios, sweeps) safely: PyYAML's SafeLoader with limits.
 
 On top of `yaml.safe_load`, the loader
-- reads numbers in YAML 1.2 form as numbers (`1.0e12`, `1e-3`: YAML 1.1's float rule wants a dot and a
-  signed exponent, and PyYAML would read these as strings);
+- resolves plain scalars as the YAML 1.2 core schema does, not as PyYAML's YAML 1.1: only true/false
+  (True, TRUE, ...) are booleans (`yes`, `off` stay strings), integers are decimal, `0o17` octal or
+  `0x1f` hexadecimal (`010` is ten, `1_000` and `1:30` are strings, not 1000 and 90), floats may
+  lack the dot or the exponent's sign (`1e-3`, `1.0e12`), and dates stay strings;
 - refuses a key given twice in one mapping (PyYAML silently keeps the last value);
 - refuses nesting deeper than MAX_DEPTH (PyYAML's composer recurses, and 50,000 levels end in a
   RecursionError) and documents whose aliases expand to more than MAX_NODES nodes (a "billion laughs"
@@ -23,9 +25,16 @@ MAX_BYTES = 1_000_000  # a scenario is a few kB; a sweep with a long list of cas
 MAX_DEPTH = 64  # the deepest scenario key path is about 6 levels
 MAX_NODES = 200_000  # scalars, lists and mappings after expanding aliases
 
-# YAML 1.2 core schema floats that YAML 1.1 misses: a number with an exponent and no dot, or an unsigned
-# exponent (1e12, 1.0e12, 2.5E-3). Integers (no dot, no exponent) stay ints.
-_FLOAT_12 = re.compile(r"^[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+$")
+# The YAML 1.2 core schema's tag resolution (yaml.org/spec/1.2.2, 10.3.2), in place of PyYAML's YAML 1.1 rules
+_CORE_SCHEMA = (
+    ("tag:yaml.org,2002:null", r"^(?:~|null|Null|NULL|)$", ["~", "n", "N", ""]),
+    ("tag:yaml.org,2002:bool", r"^(?:true|True|TRUE|false|False|FALSE)$", list("tTfF")),
+    ("tag:yaml.org,2002:int", r"^(?:[-+]?[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$", list("-+0123456789")),
+    ("tag:yaml.org,2002:float",
+     r"^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$",
+     list("-+0123456789.")),
+    ("tag:yaml.org,2002:merge", r"^<<$", ["<"]),  # not core schema, but PyYAML's merge keys (`<<: *base`)
+)
 
 
 class InputError(ValueError):
@@ -33,7 +42,7 @@ class InputError(ValueError):
 
 
 class _LimitedLoader(yaml.SafeLoader):
-    """SafeLoader with the YAML 1.2 float rule, a duplicate-key check and depth and size limits."""
+    """SafeLoader with the YAML 1.2 core schema, a duplicate-key check and depth and size limits."""
 
     def __init__(self, stream: str) -> None:
         super().__init__(stream)
@@ -86,7 +95,23 @@ class _LimitedLoader(yaml.SafeLoader):
         self._keep.append(node)
 
 
-_LimitedLoader.add_implicit_resolver("tag:yaml.org,2002:float", _FLOAT_12, list("-+0123456789."))
+def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> int:
+    """A core schema integer: decimal (with its sign), 0o octal or 0x hexadecimal; no 1.1 `0b`, `0` octal,
+    `_` or sexagesimal forms (the resolver does not tag those as ints)."""
+    text = loader.construct_scalar(node)
+    try:
+        if text.startswith(("0o", "0x")):
+            return int(text[2:], 8 if text[1] == "o" else 16)
+        return int(text, 10)
+    except ValueError:  # an explicit `!!int` on something else
+        raise yaml.constructor.ConstructorError(None, None, f"{text!r} is not a YAML 1.2 integer",
+                                                node.start_mark) from None
+
+
+_LimitedLoader.yaml_implicit_resolvers = {}  # replaces the YAML 1.1 rules inherited from SafeLoader
+for _tag, _pattern, _first in _CORE_SCHEMA:
+    _LimitedLoader.add_implicit_resolver(_tag, re.compile(_pattern), _first)
+_LimitedLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 def _error(problem: str, mark: yaml.Mark, path: list[str]) -> yaml.MarkedYAMLError:
