@@ -85,6 +85,11 @@ class Flight:
             physical=physical,
         )
         plant.reset(np.array(v.start_pos_m), math.radians(v.start_yaw_deg), on_ground=v.start_on_ground)
+        # Where the vehicle starts, as whoever sets it up knows it (the scenario's start, standing on its legs
+        # when on the ground): the estimators' initial state and the guidance's start, not a read of the state.
+        self.start_w = np.array(v.start_pos_m, dtype=float)
+        if v.start_on_ground:
+            self.start_w[2] = plant.rest_height_m()
         self.sensors = SensorSuite(
             plant, scn.sensors, rates, scn.interference, self.seed, scn.jammers, scn.spoofers, physical
         )
@@ -94,14 +99,14 @@ class Flight:
         truth_att = scn.estimator.attitude == TRUTH or self.estimator_kind == TRUTH
         self.ahrs = None if truth_att else make_ahrs(scn.estimator.ahrs, plant.model.opt.magnetic.copy())
         self.truth_attitude = TruthAttitude(plant.gravity)
-        z0 = float(plant.pos_w[2])
+        z0 = float(self.start_w[2])
         # every built-in side by side ({"ekf": ..., "complementary": ..., "raw": ...}), and a plug-in that flies
         self.altitude = make_altitude_estimators(scn.estimator, z0)
         kind = self.estimator_kind
         if kind != TRUTH and kind not in self.altitude:
             params = params_of(scn.estimator, kind, ALTITUDE_ESTIMATORS)
             self.altitude[kind] = build_altitude_estimator(kind, params, z0)
-        self.horizontal = HorizontalEstimator(scn.estimator.horizontal, plant.pos_w[:2])
+        self.horizontal = HorizontalEstimator(scn.estimator.horizontal, self.start_w[:2])
         self.range_to_height = heights.RangeToHeight(plant.range_offset_m)
         c = scn.controller
         self.attitude_ctrl: AttitudeController = build_attitude_controller(
@@ -153,6 +158,7 @@ class Flight:
             plant=plant,
             estimator_hz=scn.rates_hz.estimator,
             imu_period=s.imu,
+            start_z=float(self.start_w[2]),
         )
         log = self.log = FlightLog.allocate(
             s.n_ticks // s.log + 1,
@@ -167,13 +173,14 @@ class Flight:
         nav.set_columns(log.columns)
         log.windows = [Window(*w) for w in self.sensors.windows()]
         log.hold_s = scn.vehicle.hold_s
+        log.rest_height_m = plant.rest_height_m()
         if self.physical is not None and plant.nominal_values is not None and plant.true_values is not None:
             log.physical = record(
                 self.physical, plant.nominal_values, plant.true_values, scn.disturbances.wind.mean_mps
             )
         log.steps = self._steps()
         log.emitters = tracks(scn.jammers, scn.spoofers, scn.duration_s)
-        start = plant.pos_w
+        start = self.start_w
         self._start_xyz = tuple(start.tolist())
         self.guidance = guidance = Guidance(
             bus,

@@ -182,6 +182,9 @@ class FlightLog:
     steps: list[Step] = field(default_factory=list)
     emitters: list[dict] = field(default_factory=list)
     hold_s: float = 0.0
+    # m, the body origin's height standing level on the ground (`Plant.rest_height_m`): the time in the air
+    # counts from it. None in logs written before it was recorded (the metrics then take quad_plus.xml's).
+    rest_height_m: float | None = None
     physical: dict | None = None  # the drawn physical values, when the scenario randomizes (uavctl/randomize.py)
     health_events: list[HealthEvent] = field(default_factory=list)
     ekf_track: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
@@ -261,6 +264,7 @@ class FlightLog:
             "seed": self.seed,
             "log_hz": self.log_hz,
             "hold_s": self.hold_s,
+            "rest_height_m": self.rest_height_m,
             "outcome": self.outcome,
             "outcome_time_s": self.outcome_time_s,
             "outcome_cause": self.outcome_cause,

@@ -289,7 +289,8 @@ def _segment(active: Sequence[_Active], width: int, start_k: int, end_k: int) ->
             # "none" wins over "gnss" when two fix-loss events overlap
             fix = "none" if ev.mode == "none" or fix == "none" else "gnss"
     offsets = tuple(a for a in active if isinstance(a.event, Bias | Spoof | Outliers))
-    return _Segment(start_k, end_k, dropped, extra, scale, stuck, fix, offsets)
+    # A lost fix loses the sample whatever else is active (a stuck rtk must not re-send its held value)
+    return _Segment(start_k, end_k, dropped or fix == "none", extra, scale, stuck, fix, offsets)
 
 
 class StreamInterference:

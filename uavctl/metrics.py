@@ -29,7 +29,9 @@ POST_MIN_S = 0.5  # s, shortest post-settle window y_final and the wander are me
 LAG_MAX_S = 2.0  # lag search range (both signs)
 LAG_MIN_CORRELATION = 0.5  # below this the signals share too little motion to define a lag
 CLIMB_FRACTION = 0.9  # altitude loss counts once the vehicle has climbed 90% of the way to the setpoint
-REST_HEIGHT_M = 0.112  # models/quad_plus.xml standing on its legs (legs at z = -0.1 m, radius 0.012 m)
+# m, models/quad_plus.xml standing on its legs (legs at z = -0.1 m, radius 0.012 m): the rest height of
+# logs that do not record their own (FlightLog.rest_height_m)
+REST_HEIGHT_M = 0.112
 AIR_MARGIN_M = 0.02  # airborne = body origin more than this above its resting height
 MEASUREMENTS = {"baro": "meas_baro_z", "range": "meas_range_z", "gnss": "meas_gnss_z"}
 
@@ -380,8 +382,10 @@ def estimate_metrics(log: FlightLog) -> dict:
     return out
 
 
-def flight_flags(log: FlightLog, rest_height_m: float = REST_HEIGHT_M) -> dict:
-    """Outcome-independent facts of the flight: logged duration, time in the air, extremes."""
+def flight_flags(log: FlightLog) -> dict:
+    """Outcome-independent facts of the flight: logged duration, time in the air (above the vehicle's own
+    rest height, `FlightLog.rest_height_m`), extremes."""
+    rest_height_m = REST_HEIGHT_M if log.rest_height_m is None else log.rest_height_m
     z = log.true_pos_w[:, 2]
     roll, pitch = log.true_euler[:, 0], log.true_euler[:, 1]
     # tilt of body z from world z: cos(tilt) = cos(roll)·cos(pitch) for ZYX Euler angles
@@ -402,12 +406,11 @@ def flight_flags(log: FlightLog, rest_height_m: float = REST_HEIGHT_M) -> dict:
     }
 
 
-def flight_metrics(log: FlightLog, rest_height_m: float = REST_HEIGHT_M) -> dict:
+def flight_metrics(log: FlightLog) -> dict:
     """All metrics of one flight as a JSON-ready dict.
 
     Keys: one per channel with a setpoint ("roll", "pitch", "yaw" in degrees, "altitude" in metres; see
-    `channel_metrics`), "control_effort", "jitter", "estimate", "flight". `rest_height_m` is the body
-    origin's height standing on the ground (`Plant.rest_height_m()`), used for the time in the air.
+    `channel_metrics`), "control_effort", "jitter", "estimate", "flight".
     """
     out: dict = {}
     for ch in CHANNELS:
@@ -417,5 +420,5 @@ def flight_metrics(log: FlightLog, rest_height_m: float = REST_HEIGHT_M) -> dict
     out["control_effort"], out["jitter"] = control_metrics(log)
     out["estimate"] = estimate_metrics(log)
     out["fdi"] = fdi_metrics(log)
-    out["flight"] = flight_flags(log, rest_height_m)
+    out["flight"] = flight_flags(log)
     return out

@@ -139,8 +139,8 @@ class RtkConfig(Strict):
 
     sigma_h_m: Annotated[float, Field(ge=0.0, le=10.0)] = 0.01
     sigma_v_m: Annotated[float, Field(ge=0.0, le=10.0)] = 0.02
-    gnss_sigma_h_m: Annotated[float, Field(ge=0.0, le=100.0)] = 1.0
-    gnss_sigma_v_m: Annotated[float, Field(ge=0.0, le=100.0)] = 1.5
+    gnss_sigma_h_m: Annotated[float, Field(gt=0.0, le=100.0)] = 1.0  # gt: the GNSS error model divides by it
+    gnss_sigma_v_m: Annotated[float, Field(gt=0.0, le=100.0)] = 1.5
     gnss_tau_s: Annotated[float, Field(gt=0.0, le=1e5)] = 60.0
     latency_s: Latency = 0.11
     receiver: ReceiverConfig = Field(default_factory=ReceiverConfig)

@@ -511,7 +511,7 @@ class _AccelCheck:
 
     def __init__(self, cfg: EkfConfig) -> None:
         self._cfg = cfg
-        self._runs = {s: _Run() for s in UNBIASED_SOURCES}
+        self._runs = {s: _Run() for s in sorted(UNBIASED_SOURCES)}  # sorted: an order fixed in any process
         self._last_t: dict[str, float] = {}
         self.ready: set[str] = set()  # sources whose run is long and far out enough to be fitted (`detect`)
         self.imu = np.zeros(3)  # [zs, vs, a]: IMU-only height, speed and held acceleration (`_step`)
@@ -925,20 +925,21 @@ class AltitudeEkf:
         )
         r = sample.sigma_m**2
         delay = t_s - sample.t_s
+        # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the height
+        # then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of now. Like PX4's
+        # delayed fusion horizon, without storing past states; at a 2 m/s climb the RTK would otherwise
+        # read 0.2 m low and fail its gate. None: a sample of now (the kernels' own rows).
+        h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if src == "baro" else 0.0, 0.0, 0.0]]) if (
+            delay > 1e-9
+        ) else None
         if fuse and (src in self._readmit or (self._new_ref and src == self._active)):
-            self._grow_for(sample, t_s, r)
-        if delay > 1e-9:
-            # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the
-            # height then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of
-            # now. Like PX4's delayed fusion horizon, without storing past states; at a 2 m/s climb the
-            # RTK would otherwise read 0.2 m low and fail its gate.
-            h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if src == "baro" else 0.0, 0.0, 0.0]])
+            self._grow_for(sample, t_s, r, h)
+        if h is not None:
             p = kf.P
             y, s, passed, uy, us, *latest = _fuse_delayed(
                 kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, sample.z_m, r, self._gate2, clip, fuse
             )
         else:
-            h = None
             y, s, passed, uy, us, *latest = _fuse_height(
                 kf.x, kf.P, kf.K, kf.work, src == "baro", sample.z_m, r, self._gate2, clip, fuse
             )
@@ -1034,16 +1035,20 @@ class AltitudeEkf:
                     return True
         return False
 
-    def _grow_for(self, sample: HeightSample, t_s: float, r: float) -> None:
+    def _grow_for(self, sample: HeightSample, t_s: float, r: float, h: np.ndarray | None) -> None:
         """A readmitted source, or a new reference: grow the variance its innovation is out of (z for an
-        unbiased source, b1 for the barometer) instead of letting the state jump or the gate reject it."""
+        unbiased source, b1 for the barometer) instead of letting the state jump or the gate reject it.
+
+        `h` is the measurement row `_fuse` compares the sample with (the delayed one for a late sample),
+        None for a sample of now; the innovation here must be the one the update will see."""
         kf = self._kf
         src = sample.source
         readmitted = src in self._readmit
         self._readmit.discard(src)
         if src == self._active:
             self._new_ref = False
-        h = _H_BARO if src == "baro" else _H_HEIGHT
+        if h is None:
+            h = _H_BARO if src == "baro" else _H_HEIGHT
         y = sample.z_m - (h @ kf.x).item()
         s = (h @ kf.P @ h.T).item() + r
         k2 = self.config.trust_sigma**2

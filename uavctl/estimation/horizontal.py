@@ -337,9 +337,19 @@ def _advance_and_fuse(
         _update(s[0], yx, svx, d)
         _update(s[1], yy, svy, d)
     elif reset_on_fail:
-        s[0, 0], s[0, 2], s[0, 3] = gx, r, 0.0
-        s[1, 0], s[1, 2], s[1, 3] = gy, r, 0.0
+        _reset(s[0], gx, r, d)
+        _reset(s[1], gy, r, d)
     return passed, _advance(s, pos, vel, False, dt, ax, ay, q_pp, q_pv, q_vv)
+
+
+@kernel
+def _reset(s: np.ndarray, z: float, r: float, d: float) -> None:
+    """One axis reset to a fix taken d seconds ago, keeping the velocity: p = z + v·d, the fix carried to
+    now, with Var(p) = r + d²·Pvv and Cov(p, v) = d·Pvv (p is the fix plus d times the velocity)."""
+    v, pvv = s[1], s[4]
+    s[0] = z + d * v
+    s[2] = r + d * d * pvv
+    s[3] = d * pvv
 
 
 @kernel

@@ -105,6 +105,7 @@ class Navigation:
         plant: Plant,
         estimator_hz: int,
         imu_period: int,
+        start_z: float,
     ) -> None:
         self.bus = bus
         self._ahrs = ahrs
@@ -136,7 +137,9 @@ class Navigation:
         self._ekf_states: tuple[int, ...] | None = None
         self._health_row: list[int] = [0] * len(self.health_names)
         bus.att = truth_attitude.estimate(plant.truth()) if ahrs is None else ahrs.initial()
-        bus.alt = AltitudeEstimate(0.0, float(plant.pos_w[2]), 0.0, 0.0, 0.0, 0.0, "none")
+        # until the first estimator step (at tick 0): the start height, as the estimators were reset to
+        bus.alt = AltitudeEstimate(t_s=0.0, z_m=start_z, vz_mps=0.0, az_mps2=0.0, z_std_m=0.0, vz_std_mps=0.0,
+                                   source="none")
         bus.hor = horizontal.estimate()
 
     def set_columns(self, columns: Columns) -> None:
