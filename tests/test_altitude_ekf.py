@@ -586,3 +586,33 @@ def test_late_rtk_samples_are_compared_with_the_height_when_they_were_taken() ->
         healthy.append(est.health["rtk"])
     assert all(healthy)
     assert max(errors[100:]) < 0.1
+
+
+def test_a_late_rtk_taking_over_as_reference_in_a_climb_keeps_the_variance() -> None:
+    """At a 2 m/s climb the ultrasonic hands the reference to RTK (above 3.5 m). RTK arrives 0.11 s late;
+    measured against the height when it was taken, it agrees with the filter, so its takeover must not
+    grow the height variance (compared with the height now, it would read 0.22 m low)."""
+    rng = np.random.default_rng(4)
+    ekf = AltitudeEkf()
+    ekf.reset(1.0)
+    latency = 0.11
+
+    def z_at(time: float) -> float:  # hover at 1 m to 2 s, 2 m/s² for 1 s, then climb at 2 m/s
+        up = min(max(time - 2.0, 0.0), 1.0)
+        return 1.0 + up * up + 2.0 * max(time - 3.0, 0.0)
+
+    sources, std = [], []
+    for k in range(500):
+        t = k * DT
+        heights = []
+        if k % 5 == 0 and z_at(t) < 4.0:
+            z = z_at(t)
+            heights.append(HeightSample(t, "ultrasonic", z + rng.normal(0.0, 0.01 + 0.01 * z), 0.01 + 0.01 * z))
+        if k % 10 == 0 and t >= latency:
+            heights.append(HeightSample(t - latency, "rtk", z_at(t - latency) + rng.normal(0.0, 0.02), 0.02))
+        est = ekf.step(t, (2.0 if 2.0 <= t < 3.0 else 0.0) + rng.normal(0.0, 0.04), heights)
+        sources.append(est.source)
+        std.append(est.z_std_m)
+    switch = sources.index("rtk")
+    assert sources[switch - 1] == "ultrasonic" and z_at(switch * DT) > 3.4
+    assert max(std[switch : switch + 20]) <= 1.1 * std[switch - 1]

@@ -125,3 +125,26 @@ def test_compiled_kernels_equal_interpreted() -> None:
     # GIVEN predictions, late fixes, rejections and a reset: numba's kernels and NUMBA_DISABLE_JIT=1 agree
     compiled, interpreted = compiled_and_interpreted(_JIT_SCRIPT)
     assert compiled == interpreted
+
+
+def test_a_reset_to_a_late_fix_carries_it_to_now() -> None:
+    """At 2 m/s a fix taken 0.1 s ago lies 0.2 m behind: the reset after a persistent jump puts the
+    position at the fix plus the distance flown since it was taken, not at the fix."""
+    t = np.arange(0, 12, DT)
+    p, _, a = cruise(t)
+    cfg = HorizontalConfig(accel_noise_density=0.01)  # a narrow gate: the jump ends in a reset
+    est = HorizontalEstimator(cfg, p[0])
+    rng = np.random.default_rng(5)
+    age, lag = 0.1, round(0.1 / DT)
+    err = []
+    for k, tk in enumerate(t):
+        gnss = None
+        if k % 10 == 0 and k >= lag:
+            jump = 3.0 if tk >= 6.0 else 0.0  # the receiver re-referenced: a persistent 3 m step in x
+            pos = np.array([p[k - lag, 0] + jump + rng.normal(0.0, 0.02), p[k - lag, 1], 1.0])
+            gnss = GnssSample(float(tk - age), pos, "rtk_fixed", 0.02, 0.02)
+        e = est.step(float(tk), a[k], gnss)
+        err.append(e.pos_xy_m[0] - (p[k, 0] + (3.0 if tk >= 6.0 else 0.0)))
+    i_reset = np.searchsorted(t, 6.0 + cfg.reset_after_s)
+    assert abs(err[i_reset - 20]) > 1.0  # dead-reckoned through the jump until the reset
+    assert max(abs(e) for e in err[i_reset + 10 : i_reset + 50]) < 0.05

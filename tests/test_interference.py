@@ -173,6 +173,17 @@ def test_rtk_fix_loss_mode_none_gives_nothing():
     assert [s.t_s for s in got["gnss"]] == pytest.approx([t for t in sample_times(10) if not inside(t)])
 
 
+def test_rtk_fix_loss_mode_none_gives_nothing_even_while_stuck():
+    # a stuck rtk holds its last value; a lost fix still loses the sample (it must not re-send the hold)
+    got = run(
+        [
+            {"kind": "stuck", "target": "rtk", "start_s": START - 0.2, "duration_s": 0.7},
+            {"kind": "rtk_fix_loss", "mode": "none", "start_s": START, "duration_s": 0.5},
+        ]
+    )
+    assert [s.t_s for s in got["gnss"]] == pytest.approx([t for t in sample_times(10) if not inside(t)])
+
+
 def test_delay_adds_latency_and_never_delivers_out_of_order():
     extra = 0.1
     suite = SensorSuite(

@@ -292,3 +292,15 @@ def test_metrics_are_deterministic_and_survive_npz(tmp_path: Path) -> None:
     first = json.dumps(flight_metrics(log), allow_nan=False)
     assert json.dumps(flight_metrics(log), allow_nan=False) == first
     assert json.dumps(flight_metrics(FlightLog.load_npz(path)), allow_nan=False) == first
+
+
+def test_time_in_the_air_counts_from_the_vehicles_own_rest_height() -> None:
+    # GIVEN a vehicle that stands 0.3 m tall and hovers 0.1 m above that for the second half of the log
+    log = make_log(10.0)
+    t = log.t_s
+    log.series["true_pos_w"][: log.n, 2] = np.where(t >= 5.0, 0.4, 0.3)
+    # THEN with its own rest height it is in the air for 5 s; with quad_plus.xml's (0.112 m), the whole log
+    log.rest_height_m = 0.3
+    assert flight_metrics(log)["flight"]["time_in_air_s"] == pytest.approx(5.0, abs=0.02)
+    log.rest_height_m = None  # a log written before the rest height was recorded
+    assert flight_metrics(log)["flight"]["time_in_air_s"] == pytest.approx(log.n / log.log_hz)
