@@ -228,6 +228,17 @@ def test_runs_without_time_series_still_get_tables(tmp_path):
     assert not list((tmp_path / "figures").glob("*.png"))
 
 
+def test_unreadable_results_and_manifests_are_listed_not_dropped_silently(tmp_path):
+    make_run(tmp_path, "jam", "pid", 0, jam=True, npz=False)
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "result.json").write_text('{"scenario": "jam", "outc')  # cut off mid-write
+    (tmp_path / "batch.json").write_text('{"runs": [{"params": {}}]}')  # an entry without its run_id
+    md = report.build_report(tmp_path).read_text()
+    assert "| pid | ekf |" in md  # the readable run is still reported
+    left_out = md.split("## Files left out (unreadable)", 1)[1]
+    assert "broken/result.json: unreadable" in left_out and "batch.json: not a batch manifest" in left_out
+
+
 def test_missing_directory_is_an_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such directory"):
         report.build_report(tmp_path / "nope")

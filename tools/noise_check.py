@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from uavctl.config import RatesConfig
+from uavctl.replay import combined_baro
 from uavctl.sensors import SensorsConfig, SensorSuite, isa_pressure_pa
 
 DEFAULT_LOG = Path(__file__).resolve().parent.parent / "tests" / "data" / "px4_bench_fmuv4pro.ulg"
@@ -91,11 +92,10 @@ def read_log(path: Path) -> LogNoise:
     acc = sc["accelerometer_m_s2[2]"].astype(float)
     ts = (t - t[0]) * 1e-6
     accel_rate = (len(t) - 1) / ts[-1]
-    baro_t = t + sc["baro_timestamp_relative"].astype(np.int64)
-    _, fresh = np.unique(baro_t, return_index=True)
-    fresh.sort()
-    baro = sc["baro_alt_meter"].astype(float)[fresh]
-    bt = (baro_t[fresh] - t[0]) * 1e-6
+    baro_samples = combined_baro(sc)
+    if baro_samples is None:
+        raise SystemExit(f"{path}: sensor_combined logs no barometer (baro_alt_meter, baro_timestamp_relative)")
+    bt, baro = baro_samples[0] - t[0] * 1e-6, baro_samples[1]
     alt = float(baro.mean())
     steps = np.diff(np.unique(baro))
     step_m = float(np.median(steps))

@@ -139,6 +139,21 @@ class _LogData:
     params: dict[str, float]  # the log's initial parameters
 
 
+def combined_baro(sc: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray] | None:
+    """sensor_combined's barometer samples, each once: (time s since boot, altitude m); None if not logged.
+
+    Older PX4 repeats the latest barometer altitude in every sensor_combined row, with its age in
+    baro_timestamp_relative (RELATIVE_TIMESTAMP_INVALID, 0x7FFFFFFF, where there is none): a sample is new
+    where timestamp + baro_timestamp_relative is.
+    """
+    if "baro_alt_meter" not in sc or "baro_timestamp_relative" not in sc:
+        return None
+    rel = sc["baro_timestamp_relative"].astype(np.int64)
+    ok = (rel != 0x7FFFFFFF) & np.isfinite(sc["baro_alt_meter"])
+    bt_us, first = np.unique(sc["timestamp"].astype(np.int64)[ok] + rel[ok], return_index=True)
+    return bt_us * 1e-6, sc["baro_alt_meter"][ok][first].astype(float)
+
+
 def _read(log_path: Path) -> _LogData:
     """The arrays the replay needs, or a ReplayError naming what is missing."""
     from pyulog import ULog  # imported here: `uavctl` commands that do not replay need not load it
@@ -156,12 +171,7 @@ def _read(log_path: Path) -> _LogData:
     acc = np.column_stack([sc[k] for k in _ACC]).astype(float)
     gyro = np.column_stack([sc[k] for k in _GYRO]).astype(float) if all(k in sc for k in _GYRO) else None
 
-    combined = None  # sensor_combined's barometer samples (t, altitude), if it logs them
-    if "baro_alt_meter" in sc and "baro_timestamp_relative" in sc:
-        rel = sc["baro_timestamp_relative"].astype(np.int64)
-        ok = (rel != 0x7FFFFFFF) & np.isfinite(sc["baro_alt_meter"])  # RELATIVE_TIMESTAMP_INVALID: no baro
-        bt_us, first = np.unique(sc["timestamp"].astype(np.int64)[ok] + rel[ok], return_index=True)
-        combined = bt_us * 1e-6, sc["baro_alt_meter"][ok][first]
+    combined = combined_baro(sc)
     if combined is not None and len(combined[0]):
         (baro_t, baro_m), baro_topic = combined, "sensor_combined.baro_alt_meter"
     elif "vehicle_air_data" in topics and "baro_alt_meter" in topics["vehicle_air_data"]:

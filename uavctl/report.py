@@ -84,25 +84,29 @@ class Run:
 # --- finding runs -------------------------------------------------------------------------------------
 
 
-def find_runs(root: Path) -> list[Run]:
-    """Every run under `root` (result.json files), with the swept parameters from batch manifests."""
+def find_runs(root: Path) -> tuple[list[Run], list[str]]:
+    """Every run under `root` (result.json files), with the swept parameters from batch manifests; and
+    the files left out because they cannot be read (path: why), which the report lists."""
     params: dict[Path, dict[str, Any]] = {}
+    skipped: list[str] = []
     for manifest in sorted(root.rglob("batch.json")):
         try:
             entries = json.loads(manifest.read_text(encoding="utf-8")).get("runs", [])
-        except (OSError, ValueError):
-            continue
-        for e in entries:
-            params[(manifest.parent / e["run_id"]).resolve()] = e.get("params") or {}
+            params.update({(manifest.parent / e["run_id"]).resolve(): e.get("params") or {} for e in entries})
+        except (OSError, ValueError, AttributeError, KeyError, TypeError) as exc:
+            skipped.append(f"{manifest}: not a batch manifest ({type(exc).__name__}: {exc})")
     runs = []
     for path in sorted(root.rglob("result.json")):
         try:
             result = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
+        except (OSError, ValueError) as exc:
+            skipped.append(f"{path}: unreadable ({type(exc).__name__}: {exc})")
             continue
         if isinstance(result, dict) and "scenario" in result:
             runs.append(Run(result, path.parent, params.get(path.parent.resolve(), {})))
-    return runs
+        else:
+            skipped.append(f"{path}: not a run's result (no scenario)")
+    return runs, skipped
 
 
 def failed_rows(root: Path) -> list[dict[str, Any]]:
@@ -539,7 +543,7 @@ def build_report(root: Path) -> Path:
     root = Path(root)
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such directory")
-    runs = find_runs(root)
+    runs, skipped = find_runs(root)
     failures = failed_rows(root)
     (root / FIGURES_DIR).mkdir(exist_ok=True)
     for old in (root / FIGURES_DIR).glob("*.png"):  # the report's own figures from an earlier build
@@ -561,6 +565,8 @@ def build_report(root: Path) -> Path:
         figs.add("Fault campaign", "survival by fault kind and sensor",
                  partial(report_campaign.fig_survival, panels), "campaign_survival.png")
     text = _markdown(root, runs, by_scenario, failures, figs)
+    if skipped:
+        text += "\n## Files left out (unreadable)\n\n" + "\n".join(f"- {s}" for s in skipped) + "\n"
     if campaign:
         text += "\n## Fault campaign\n\n" + "\n".join(report_campaign.markdown(campaign)) + "\n"
     write_text(root / REPORT_FILE, text)
