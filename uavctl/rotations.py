@@ -46,11 +46,6 @@ def rotate_inv(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, fl
     return rotate((w, -x, -y, -z), v)
 
 
-def tilt_cos(w: float, x: float, y: float, z: float) -> float:
-    """cos of the angle between body z and world z (= cos(roll)·cos(pitch))."""
-    return 1.0 - 2.0 * (x * x + y * y)
-
-
 def wrap_pi(angle: float) -> float:
     """Angle wrapped to (-pi, pi]."""
     a = math.fmod(angle + math.pi, 2.0 * math.pi)

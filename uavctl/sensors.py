@@ -625,7 +625,7 @@ class _Rtk(_Sensor):
 class _Ultrasonic(_Sensor):
     """Range along body −z with σ = sigma_m + sigma_rel·range; no echo or out of window gives nothing."""
 
-    def __init__(self, plant: PlantReadings, cfg: UltrasonicConfig, rate_hz: int, seed: int, timing: Timing) -> None:
+    def __init__(self, plant: PlantReadings, cfg: UltrasonicConfig, seed: int, timing: Timing) -> None:
         super().__init__(plant, timing)
         self._sigma, self._rel = cfg.sigma_m, cfg.sigma_rel
         self._min, self._max = cfg.min_m, cfg.max_m
@@ -702,7 +702,6 @@ class SensorSuite:
         self._range = _Ultrasonic(
             plant,
             c.ultrasonic,
-            rates.ultrasonic,
             seed,
             timing("ultrasonic", "ultrasonic", c.ultrasonic.latency_s),
         )
@@ -731,10 +730,6 @@ class SensorSuite:
     def rebind_truth(self) -> None:
         """Read the plant's live views again (after a lockstep plant moved its data into a batch row)."""
         self._imu.rebind_truth()
-
-    def gnss_solution(self) -> Solution | None:
-        """The receiver's newest solution, with the link's truths (J/S, spoofer capture): for the log only."""
-        return self._rtk.solution
 
     def log_link(self, row: list) -> None:
         """The log's GNSS link truths (flightlog: gnss_js, gnss_ssr, gnss_spoofed) of the newest solution."""

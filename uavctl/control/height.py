@@ -86,7 +86,6 @@ class HeightController:
         if mass_kg <= 0.0 or g <= 0.0:
             raise ValueError(f"mass_kg and g must be positive, got {mass_kg}, {g}")
         self.mass = mass_kg
-        self.g = g
         span = gains.az_max_mps2 - gains.az_min_mps2
         loops = (
             Pid.from_gains(gains.pos, dt_s, -gains.vz_max_down_mps, gains.vz_max_up_mps),
@@ -96,12 +95,12 @@ class HeightController:
         # Rows: the height, vertical-speed and acceleration loops.
         self.params = np.array([pid.params for pid in loops])
         self.state = np.array([pid.state for pid in loops])
-        self.az_min = -g  # m/s², never command less than zero thrust
-        self.az_max = gains.az_max_mps2
-        self.thrust_min = gains.thrust_min_n
-        self.thrust_max = gains.thrust_max_n
-        self.cos_min = math.cos(gains.tilt_comp_max_rad)
-        self._limits = np.array([mass_kg, g, self.az_min, self.az_max, self.cos_min, self.thrust_min, self.thrust_max])
+        # mass, g, the commanded acceleration's range (never less than zero thrust: az >= −g), the tilt
+        # compensation's cos limit and the thrust range, in the kernel's order
+        self._limits = np.array([
+            mass_kg, g, -g, gains.az_max_mps2, math.cos(gains.tilt_comp_max_rad), gains.thrust_min_n,
+            gains.thrust_max_n,
+        ])
         self.saturated = 0  # +1 / −1 when the last thrust hit its upper / lower limit
 
     @property

@@ -13,7 +13,6 @@ rotors' authority near hover), the rate loop's setpoint limits, the scenario for
 from __future__ import annotations
 
 import math
-from typing import Literal
 
 import numpy as np
 from gymnasium import spaces
@@ -24,7 +23,6 @@ from uavctl.control.pid import pid_step
 from uavctl.flight import Flight
 from uavctl.messages import AttitudeEstimate
 
-ActionLevel = Literal["torque", "rate", "attitude"]
 ACTION_LEVELS: tuple[str, ...] = ("torque", "rate", "attitude")
 MAX_TILT_RAD = math.radians(45.0)  # the scenario format's limit on roll and pitch setpoints
 
