@@ -283,3 +283,25 @@ def test_report_from_a_real_batch(tmp_path):
     assert md.count("| report_smoke |") == report.WORST_PER_SCENARIO
     assert "no recording" in md
     assert json.loads((out / "batch.json").read_text())["runs"][0]["run_id"] == runs[0].run_id
+
+
+def test_a_garbage_summary_is_listed_as_left_out_and_an_empty_folder_is_no_runs(tmp_path, capsys):
+    from uavctl.cli import main
+
+    make_run(tmp_path, "jam", "pid", 0, jam=True, npz=False)
+    (tmp_path / "summary.parquet").write_bytes(os.urandom(2000))  # not a parquet file
+    assert main(["report", str(tmp_path)]) == 0
+    md = (tmp_path / "report.md").read_text()
+    assert "| pid | ekf |" in md  # the readable run is still reported
+    assert "summary.parquet: unreadable" in md.split("## Files left out (unreadable)", 1)[1]
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    capsys.readouterr()
+    assert main(["report", str(empty)]) == 2
+    err = capsys.readouterr().err
+    assert "no runs found" in err and "Traceback" not in err
+    assert not (empty / "report.md").exists()
+    (empty / "x").mkdir()
+    (empty / "x" / "result.json").write_text("{")  # only unreadable files: still no runs, and they are named
+    with pytest.raises(report.NoRunsError, match=r"no runs found.*x/result\.json: unreadable"):
+        report.build_report(empty)

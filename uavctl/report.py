@@ -109,15 +109,26 @@ def find_runs(root: Path) -> tuple[list[Run], list[str]]:
     return runs, skipped
 
 
-def failed_rows(root: Path) -> list[dict[str, Any]]:
-    """Summary rows of runs that did not finish (errors, timeouts) from any batch under `root`."""
+class NoRunsError(FileNotFoundError):
+    """A folder without a single readable run (result.json) or batch summary to report on (exit 2)."""
+
+
+def failed_rows(root: Path) -> tuple[list[dict[str, Any]], dict[Path, str]]:
+    """Summary rows of runs that did not finish (errors, timeouts) from any batch under `root`; and the
+    summaries that cannot be read (path -> why), which the report lists as it does unreadable results."""
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
-    rows = []
+    rows, unreadable = [], {}
     for path in sorted(root.rglob("summary.parquet")):
-        rows += [r for r in pq.read_table(path, columns=["run_id", "status", "error"]).to_pylist()
-                 if r["status"] != "done"]
-    return rows
+        try:
+            with open(path, "rb") as f:  # one handle: a running batch replaces its summary by a rename
+                table = pq.read_table(f, columns=["run_id", "status", "error"]).to_pylist()
+        except (OSError, ValueError, KeyError, pa.ArrowException) as exc:
+            unreadable[path] = f"{path}: unreadable ({type(exc).__name__}: {exc})"
+            continue
+        rows += [r for r in table if r["status"] != "done"]
+    return rows, unreadable
 
 
 def _rank(run: Run) -> tuple:
@@ -544,7 +555,12 @@ def build_report(root: Path) -> Path:
     if not root.is_dir():
         raise FileNotFoundError(f"{root}: no such directory")
     runs, skipped = find_runs(root)
-    failures = failed_rows(root)
+    failures, bad_summaries = failed_rows(root)
+    skipped += bad_summaries.values()
+    if not runs and not failures:
+        left_out = f"; files left out: {'; '.join(skipped)}" if skipped else ""
+        raise NoRunsError(f"{root}: no runs found (no readable result.json or batch summary.parquet below it; "
+                          f"a batch, compare or demo output folder){left_out}")
     (root / FIGURES_DIR).mkdir(exist_ok=True)
     for old in (root / FIGURES_DIR).glob("*.png"):  # the report's own figures from an earlier build
         old.unlink()
@@ -559,7 +575,9 @@ def build_report(root: Path) -> Path:
         for param in swept_params(rs) if metrics else []:
             figs.add("Sweeps", f"{scenario}: {param}", partial(fig_sweep, rs, param, metrics),
                      f"sweep_{scenario}_{_slug(param)}.png")
-    campaign = report_campaign.summarize(root) if report_campaign.is_campaign(report_campaign.read_rows(root)) else None
+    readable = (root / "summary.parquet") not in bad_summaries
+    campaign = (report_campaign.summarize(root)
+                if readable and report_campaign.is_campaign(report_campaign.read_rows(root)) else None)
     if campaign:  # a fault campaign (scenarios/campaigns/faults.yaml): survival matrix and detection table
         panels = {est: {"summary": campaign, "estimator": est} for est in ("ekf", "complementary")}
         figs.add("Fault campaign", "survival by fault kind and sensor",
