@@ -514,3 +514,41 @@ def test_a_timed_out_plugin_run_is_a_timeout_not_its_error_and_is_flown_again(tm
         again = batch.run_batch(runs, out, ex, progress=Recorder(out))
     assert again.skipped == 0 and [r["status"] for r in again.rows] == ["timeout"]
     sys.modules.pop("slowplug", None)
+
+
+def test_a_full_disk_fails_runs_not_the_batch(tmp_path, two_scenarios, monkeypatch):
+    """ENOSPC in the driver (a failed run's error.txt, the summary) does not abort the batch: the rows are
+    kept and the summary is written once it can be; a summary that can never be written is a WriteError."""
+    import errno
+
+    full = {"on": False}
+    real_summary = batch.write_summary
+
+    def no_space(*args, **kwargs):
+        if full["on"]:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_summary(*args, **kwargs)
+
+    def fill_disk_then_run(*args, **kwargs):
+        full["on"] = True
+        return fake_run(*args, **kwargs)
+
+    class FreedAtTheEnd(Recorder):
+        def advance(self, row):
+            super().advance(row)
+            if len(self.rows) == 3:  # the last run: the disk has room again for the final summary
+                full["on"] = False
+
+    monkeypatch.setattr(batch, "write_summary", no_space)
+    monkeypatch.setattr(batch, "write_text", no_space)
+    runs = batch.plan_runs([two_scenarios[0]], seeds=3)  # seed 2 fails: its traceback goes to error.txt
+    out = tmp_path / "out"
+    with ThreadPoolExecutor(1) as ex:
+        progress = FreedAtTheEnd(out)
+        result = batch.run_batch(runs, out, ex, run_fn=fill_disk_then_run, progress=progress)
+        assert [r["status"] for r in result.rows] == ["done", "done", "error"]
+        assert [r["seed"] for r in batch.read_summary(out)] == [0, 1, 2]
+        assert any("cannot write error.txt (No space left on device)" in n for n in progress.notes)
+        full["on"] = False
+        with pytest.raises(batch.WriteError, match=r"cannot write the batch summary \(No space left on device\)"):
+            batch.run_batch(runs, tmp_path / "out2", ex, run_fn=fill_disk_then_run, progress=Recorder(out))

@@ -103,3 +103,41 @@ def test_live_without_a_reachable_viewer_is_a_clear_error(tmp_path, capsys):
     url = f"rerun+http://127.0.0.1:{port}/proxy"
     assert main(["run", str(_scenario(tmp_path)), "--live-url", url, "--out", str(tmp_path / "l")]) == 2
     assert "no Rerun viewer at" in capsys.readouterr().err
+
+
+def test_a_rerun_into_the_same_folder_leaves_none_of_the_earlier_runs_outputs(tmp_path, capsys):
+    scenario, out = _scenario(tmp_path), tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out)]) == 0
+    assert (out / "flight.rrd").is_file()
+    (out / "error.txt").write_text("a batch's traceback from an earlier attempt")
+    (out / "notes.txt").write_text("the user's own file")
+    assert main(["run", str(scenario), "--out", str(out), "--no-recording"]) == 0
+    assert not (out / "flight.rrd").exists() and not (out / "error.txt").exists()  # not from this flight
+    assert (out / "notes.txt").read_text() == "the user's own file"
+    assert json.loads((out / "result.json").read_text())["files"]["recording"] is None
+
+
+def test_a_full_disk_is_a_message_and_leaves_no_truncated_recording(tmp_path, capsys, monkeypatch):
+    """ENOSPC while writing the recording (Python writes it: Rerun's own file sink reports nothing and
+    hangs on a full disk): exit 1 with the folder and the reason, no traceback, no file under its final
+    name, no earlier result.json that could be taken for this run's."""
+    import errno
+
+    scenario, out = _scenario(tmp_path), tmp_path / "run"
+    assert main(["run", str(scenario), "--out", str(out), "--no-recording"]) == 0
+    real_write = Path.write_bytes
+
+    def full(self, data):
+        if self.name.startswith(".flight.rrd."):
+            real_write(self, data[: len(data) // 2])
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real_write(self, data)
+
+    monkeypatch.setattr(Path, "write_bytes", full)
+    capsys.readouterr()
+    assert main(["run", str(scenario), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"uavctl: {out}: cannot write the run's outputs (No space left on device)" in err
+    assert "Traceback" not in err
+    assert not (out / "flight.rrd").exists() and not (out / "result.json").exists()
+    assert not list(out.glob(".*.tmp"))

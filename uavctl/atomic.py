@@ -38,6 +38,10 @@ def write_json(path: str | Path, data: Any) -> None:
     write_text(path, json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
+class WriteError(OSError):
+    """Outputs that could not be written (a full disk, a lost mount): the message names the folder and why."""
+
+
 class OutputDirError(ValueError):
     """An output folder that cannot be used (the message names the option, e.g. --out)."""
 

@@ -44,11 +44,11 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 from pydantic import AfterValidator, Field, ValidationError
 
-from uavctl.atomic import atomic_path, ensure_output_dir, write_json, write_text
+from uavctl.atomic import WriteError, atomic_path, ensure_output_dir, write_json, write_text
 from uavctl.config import Strict
 from uavctl.lockstep.plan import plan_groups
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
-from uavctl.runner import run_to_dir
+from uavctl.runner import ERROR_FILE, run_to_dir
 from uavctl.safe_yaml import InputError, read_yaml
 from uavctl.scenario import Scenario, ScenarioError, load_scenario
 
@@ -56,7 +56,6 @@ RunFn = Callable[..., dict[str, Any]]  # signature of runner.run_to_dir
 SUMMARY_PARQUET = "summary.parquet"
 SUMMARY_CSV = "summary.csv"
 MANIFEST = "batch.json"
-ERROR_FILE = "error.txt"
 LOCK_FILE = ".lock"
 MAX_ERROR_LINES = 20  # validation errors shown before "... and N more"
 
@@ -666,17 +665,26 @@ class _Summary:
                 self.rows[rid] = row
 
     def add(self, row: dict[str, Any]) -> None:
+        """Keep `row`, and write the summary if it is due; a write that fails (a full disk) is tried again
+        at the next run, and the batch goes on (each run's own directory holds its result)."""
         self.rows[row["run_id"]] = row
         interval = max(self.every_s, 50.0 * self.cost_s) if self.every_s > 0 else 0.0
         if time.monotonic() - self.last >= interval:
-            self.flush()
+            try:
+                self.flush()
+            except OSError:
+                self.last = time.monotonic()
 
     def ordered(self) -> list[dict[str, Any]]:
         return sorted(self.rows.values(), key=lambda r: self.rank[r["run_id"]])
 
     def flush(self) -> None:
+        """Write summary.parquet and summary.csv; WriteError naming the folder if they cannot be."""
         start = time.monotonic()
-        write_summary(self.out_dir, self.ordered())
+        try:
+            write_summary(self.out_dir, self.ordered())
+        except OSError as exc:
+            raise WriteError(f"{self.out_dir}: cannot write the batch summary ({exc.strerror or exc})") from exc
         self.last = time.monotonic()
         self.cost_s = self.last - start
 
@@ -800,8 +808,11 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
         recorded.add(run.run_id)
         row = summary_row(run, status, out / run.run_id, resumed=False)
         if status.get("traceback"):
-            (out / run.run_id).mkdir(parents=True, exist_ok=True)
-            write_text(out / run.run_id / ERROR_FILE, status["traceback"])
+            try:
+                (out / run.run_id).mkdir(parents=True, exist_ok=True)
+                write_text(out / run.run_id / ERROR_FILE, status["traceback"])
+            except OSError as exc:  # a full disk: the row still has the error; the batch goes on
+                progress.note(f"{run.run_id}: cannot write {ERROR_FILE} ({exc.strerror or exc})")
         summary.add(row)
         progress.advance(row)
 

@@ -352,6 +352,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _bad_input() as exc:
         print(f"uavctl: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # outputs that cannot be written (a full disk): a message, not a traceback
+        print(f"uavctl: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("uavctl: interrupted", file=sys.stderr)
         return 130

@@ -24,6 +24,7 @@ barometer's outliers) and the 3D camera starts next to the vehicle and follows i
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import itertools
 import math
@@ -34,7 +35,7 @@ import socket
 import subprocess
 import sys
 import zlib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import urlparse
@@ -522,13 +523,31 @@ class _Recorder:
 
 def write_recording(log: FlightLog, path: Path, recording_id: str | None = None) -> None:
     """Write the flight to `path` (.rrd) with the blueprint, atomically (temporary name, then rename)."""
-    with atomic_path(path) as tmp:
-        rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
-        rec.save(tmp, default_blueprint=blueprint(log))
+    with rrd_file(path, recording_id) as rec:
+        rec.send_blueprint(blueprint(log), make_active=False, make_default=True)  # as save(default_blueprint=)
         recorder = _Recorder(rec, log, finished=True)
         recorder.send(0, log.n)
         recorder.finish()
-        rec.disconnect()  # flushes and writes the footer
+
+
+@contextlib.contextmanager
+def rrd_file(path: Path, recording_id: str | None = None) -> Iterator[rr.RecordingStream]:
+    """A recording stream whose data is written to `path` (.rrd) when the block ends, atomically.
+
+    The data is encoded in memory (Rerun's binary stream) and written by Python, not by Rerun's file sink
+    (`save`): that sink reports no failed write, and on a full disk it never returns (Rerun 0.41). Here a
+    full disk is an OSError naming `path`, and no truncated file is left under its name.
+    """
+    rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+    stream = rec.binary_stream()
+    try:
+        yield rec
+        data = stream.read(flush=True) or b""
+    finally:
+        rec.disconnect()
+    data += stream.read(flush=True) or b""  # anything the disconnect sent (none seen, but it may)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
 
 
 def _has_display() -> bool:

@@ -524,9 +524,9 @@ def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
     (the truth is constant, so this is the error), and each vertical speed."""
     import rerun as rr
 
-    with atomic_path(path) as tmp:
-        rec = rr.RecordingStream("uavctl", recording_id=f"replay-{Path(result.log_path).stem}")
-        rec.save(str(tmp))
+    from uavctl.recording import rrd_file
+
+    with rrd_file(path, recording_id=f"replay-{Path(result.log_path).stem}") as rec:
         for name, (t, v) in result.series.items():
             source, quantity = name.split("/")
             if quantity.endswith("_std"):
@@ -539,7 +539,6 @@ def _write_rrd(result: ReplayResult, path: Path, t0: float, t_from: float) -> No
                 indexes=[rr.TimeColumn("log_time", duration=np.asarray(t - t0, float))],
                 columns=rr.Scalars.columns(scalars=np.asarray(values, float)),
             )
-        rec.disconnect()
 
 
 def spread_ratios(result: ReplayResult, name: str = "ekf") -> dict[str, float] | None:

@@ -9,12 +9,16 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from uavctl.atomic import write_json
+from uavctl.atomic import WriteError, write_json
 from uavctl.flight import Flight
 from uavctl.flightlog import FlightLog
 from uavctl.metrics import flight_metrics
 from uavctl.registry import TRUTH
 from uavctl.scenario import Scenario
+
+ERROR_FILE = "error.txt"  # a batch run's traceback, when it failed
+RUN_FILES = ("result.json", "flight.npz", "flight.rrd", ERROR_FILE)
+"""Every file uavctl writes into a run directory (other files there are the user's and are kept)."""
 
 PACKAGES = ("uavctl", "mujoco", "numpy", "filterpy", "rerun-sdk", "pydantic", "scipy")
 
@@ -106,16 +110,26 @@ def run_to_dir(
 def write_run(
     scn: Scenario, log: FlightLog, out_dir: Path, recording: bool = True, scenario_file: str | None = None
 ) -> dict[str, Any]:
-    """Write a flown flight's run directory (flight.npz, flight.rrd, result.json last); its result dict."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    log.save_npz(out_dir / "flight.npz")
-    result = result_dict(scn, log, scenario_file)
-    if recording:
-        from uavctl.recording import write_recording
+    """Write a flown flight's run directory (flight.npz, flight.rrd, result.json last); its result dict.
 
-        write_recording(log, out_dir / "flight.rrd", recording_id=f"{scn.name}-{log.controller}-{log.seed}")
-    else:
+    The outputs of an earlier run into the same directory go first (result.json first of all), so that a
+    run without a recording does not leave the earlier flight's flight.rrd beside its result, and a write
+    that fails (a full disk: OSError) leaves no earlier result.json to be taken for this run's.
+    """
+    out_dir = Path(out_dir)
+    result = result_dict(scn, log, scenario_file)
+    if not recording:
         result["files"]["recording"] = None
-    write_json(out_dir / "result.json", result)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:
+            (out_dir / name).unlink(missing_ok=True)
+        log.save_npz(out_dir / "flight.npz")
+        if recording:
+            from uavctl.recording import write_recording
+
+            write_recording(log, out_dir / "flight.rrd", recording_id=f"{scn.name}-{log.controller}-{log.seed}")
+        write_json(out_dir / "result.json", result)
+    except OSError as exc:  # each file is written atomically: what failed is absent, result.json above all
+        raise WriteError(f"{out_dir}: cannot write the run's outputs ({exc.strerror or exc})") from exc
     return result
