@@ -141,3 +141,17 @@ def test_a_full_disk_is_a_message_and_leaves_no_truncated_recording(tmp_path, ca
     assert "Traceback" not in err
     assert not (out / "flight.rrd").exists() and not (out / "result.json").exists()
     assert not list(out.glob(".*.tmp"))
+
+
+def test_estimator_choices_name_truth_and_a_sweep_given_to_run_points_to_batch(tmp_path, capsys):
+    import pytest
+
+    with pytest.raises(SystemExit) as exit_:
+        main(["run", str(_scenario(tmp_path)), "--estimator", "nosuch"])
+    assert exit_.value.code == 2
+    assert "allowed values are ekf, complementary, raw, truth, or module:Class" in capsys.readouterr().err
+    sweep = tmp_path / "sweep.yaml"
+    sweep.write_text("scenarios: [short.yaml]\ncontrollers: [pid, adrc]\n")
+    assert main(["run", str(sweep)]) == 2
+    err = capsys.readouterr().err
+    assert f"{sweep}: a batch sweep file" in err and f"uavctl batch {sweep}" in err and "unknown key" not in err

@@ -6,7 +6,7 @@ the height cascade, the mixer and logging. Prints min, median and max over repea
 first flight of the process is flown untimed: it loads the numba kernels from the on-disk cache (or
 compiles them, the first time on a machine).
 
-    python tools/bench.py [--scenario scenarios/paper_fig5_jamming_hold.yaml] [--repeats 5] [--record]
+    python tools/bench.py [--scenario scenarios/paper_fig5_jamming_hold.yaml] [--repeats 9] [--record]
     python tools/bench.py --lockstep [--record]
 
 --record writes the numbers, the CPU model and the date to docs/performance.json and regenerates the
@@ -140,7 +140,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", type=Path, default=ROOT / "scenarios" / "paper_fig5_jamming_hold.yaml")
     ap.add_argument("--controller", default="adrc")
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--repeats", type=int, default=9)  # as the README block (docs/performance.json)
     ap.add_argument("--record", action="store_true", help="write docs/performance.json and the README block")
     ap.add_argument("--lockstep", action="store_true", help="measure lockstep groups (N = 1, 16, 64, 256)")
     args = ap.parse_args()

@@ -87,7 +87,7 @@ def _controller(name: str) -> str:
 
 def _estimator(name: str) -> str:
     if name != TRUTH and not ALTITUDE_ESTIMATORS.known(name):
-        raise ValueError(f"unknown altitude estimator {name!r}; allowed: {ALTITUDE_ESTIMATORS.allowed()}, truth")
+        raise ValueError(f"unknown altitude estimator {name!r}; allowed: {ALTITUDE_ESTIMATORS.allowed((TRUTH,))}")
     return name
 
 

@@ -35,9 +35,27 @@ class UsageError(ValueError):
 
 
 def load_scenario(path: str | Path) -> Any:
+    """The scenario in `path`; a sweep file given instead is a ScenarioError that points to `uavctl batch`."""
+    from uavctl.scenario import ScenarioError
     from uavctl.scenario import load_scenario as load
 
-    return load(path)
+    try:
+        return load(path)
+    except ScenarioError:
+        if not _is_sweep(path):
+            raise
+    raise ScenarioError(f"{path}: a batch sweep file (it has a `scenarios` list), not a scenario; "
+                        f"fly it with `uavctl batch {path}`") from None
+
+
+def _is_sweep(path: str | Path) -> bool:
+    from uavctl.safe_yaml import InputError, read_yaml
+
+    try:
+        data = read_yaml(path)
+    except InputError:
+        return False
+    return isinstance(data, dict) and "scenarios" in data
 
 
 def _at_least(option: str, value: int | None, low: int, high: int | None = None) -> None:
@@ -51,7 +69,7 @@ def _name(registry: Registry, extra: Sequence[str] = ()):
 
     def parse(text: str) -> str:
         if text not in extra and not registry.known(text):
-            raise argparse.ArgumentTypeError(f"{text!r}: allowed values are {registry.allowed()}")
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed values are {registry.allowed(extra)}")
         return text
 
     return parse
@@ -63,7 +81,7 @@ def _csv(registry: Registry, extra: Sequence[str] = ()):
     def parse(text: str) -> list[str]:
         items = [one(x.strip()) for x in text.split(",") if x.strip()]
         if not items:
-            raise argparse.ArgumentTypeError(f"{text!r}: allowed values are {registry.allowed()}")
+            raise argparse.ArgumentTypeError(f"{text!r}: allowed values are {registry.allowed(extra)}")
         return items
 
     return parse

@@ -88,9 +88,9 @@ class Registry:
         """A registered or published short name, or a well-formed `module:Class` (not imported here)."""
         return name in self._registered or bool(SPEC.match(name)) or name in self._eps()
 
-    def allowed(self) -> str:
-        """The allowed values, for error messages."""
-        return f"{', '.join(self.names())}, or module:Class"
+    def allowed(self, extra: Iterable[str] = ()) -> str:
+        """The allowed values, for error messages; `extra`: other values the caller takes (truth)."""
+        return f"{', '.join([*self.names(), *extra])}, or module:Class"
 
     def get(self, name: str) -> type:
         """The class for `name` (a short name or `module:Class`); PluginError naming it if there is none."""
