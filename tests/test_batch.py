@@ -100,7 +100,7 @@ scenarios: [a.yaml, b.yaml]
 controllers: [pid, adrc]
 estimators: [ekf]
 seeds: [0, 2, 5]
-overrides: {duration_s: 1.0}
+overrides: {duration_s: 1.5}
 grid:
   vehicle.crash_tilt_deg: [60.0, 70.0]
 """)
@@ -144,7 +144,7 @@ def test_sweep_expands_to_every_combination_with_stable_ids(sweep):
     assert ids == [r.run_id for r in batch.plan_runs([sweep])]
     first = runs[0]
     assert first.run_id.startswith("alpha/pid-ekf-s0-")
-    assert first.scenario.duration_s == 1.0  # the sweep-wide override
+    assert first.scenario.duration_s == 1.5  # the sweep-wide override
     assert {r.scenario.vehicle.crash_tilt_deg for r in runs} == {60.0, 70.0}
     assert {r.params["vehicle.crash_tilt_deg"] for r in runs} == {60.0, 70.0}
     # the override hash separates the grid points; seeds, controllers and scenarios are in the id

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from uavctl.disturbances import DisturbancesConfig, PushConfig, WindConfig
 from uavctl.flight import Flight, fly
-from uavctl.scenario import scenario_from_dict
+from uavctl.scenario import Scenario, scenario_from_dict
 
 SHORT = {
     "name": "short_step",
@@ -119,3 +120,44 @@ def test_the_x_airframe_flies_with_the_same_stack():
     assert log.outcome == "ok"
     assert 3.0 < np.degrees(log.true_euler[log.t_s > 2.5, 1]).mean() < 7.0
     assert np.abs(log.true_pos_w[:, 2] - 3.0).max() < 0.3
+
+
+def unchecked(spec: dict, **disturbances) -> Scenario:
+    """`spec` with disturbances past the schema's physical bounds (set without validation, as the schema now
+    refuses them): physics that MuJoCo cannot integrate."""
+    scn = scenario_from_dict(spec)
+    return scn.model_copy(update={"disturbances": DisturbancesConfig.model_construct(**disturbances)})
+
+
+BLOW_UP = {"pushes": [PushConfig.model_construct(start_s=1.5, duration_s=0.1, force_n=(0.0, 0.0, 1e12))]}
+
+
+def test_a_physics_blow_up_is_a_diverged_outcome_with_mujocos_warning():
+    """MuJoCo answers a huge acceleration with a warning and a reset of the simulation (the vehicle jumps to
+    the model's default pose); the flight ends there as diverged, with the warning and the time of the step
+    that blew up, and nothing after it is logged."""
+    log = fly(unchecked(SHORT, **BLOW_UP))
+    assert log.outcome == "diverged"
+    assert log.outcome_cause.startswith("MuJoCo mjWARN_BADQACC: Nan, Inf or huge value in QACC at DOF 2")
+    assert "reset" in log.outcome_cause
+    assert log.outcome_time_s == 1.5  # the push's first tick: the last state the flight saw
+    assert log.t_s[-1] <= 1.5  # the last row is the state the push acted on
+    assert np.abs(log.true_pos_w[:, 2] - 3.0).max() < 0.1  # no row of the reset state (z = 1 m)
+
+
+def test_a_wind_the_physics_cannot_take_diverges_when_the_hold_lets_go():
+    """Before the fix the true state stayed frozen at the reset pose while the EKF ran off: outcome ok."""
+    log = fly(unchecked(SHORT, wind=WindConfig.model_construct(mean_mps=(1e6, 0.0, 0.0))))
+    assert (log.outcome, log.outcome_time_s) == ("diverged", 1.0)  # the wind acts from the end of the hold
+    assert "mjWARN_BADQACC" in log.outcome_cause and "DOF 0" in log.outcome_cause
+
+
+def test_a_blow_up_ends_the_flight_whatever_the_advance_steps():
+    whole = fly(unchecked(SHORT, **BLOW_UP))
+    flight = Flight(unchecked(SHORT, **BLOW_UP), None, None, None)
+    flight.begin()
+    while flight.advance(7):
+        pass
+    log = flight.finish()
+    assert (log.n, log.outcome, log.outcome_cause, log.outcome_time_s) == (
+        whole.n, whole.outcome, whole.outcome_cause, whole.outcome_time_s)

@@ -158,6 +158,69 @@ def test_numbers_in_yaml_1_2_form_are_numbers():
     assert isinstance(data["d"], int) and isinstance(data["a"], float)
 
 
+# Scenarios the physics cannot fly (issue 1), timing `run` used to crash on (issue 2), non-physical set-ups
+# (issue 3): each is refused when the file loads, so `check` and `run` both exit 2 naming the field.
+RATES_50 = {"physics": 50, "imu": 50, "mag": 50, "attitude": 50, "estimator": 50, "height": 50, "position": 50,
+            "baro": 50, "gnss": 10, "ultrasonic": 10, "log": 50}
+REFUSED = [
+    ({"disturbances": {"pushes": [{"start_s": 0.1, "duration_s": 0.1, "force_n": [0, 0, 1e12]}]}},
+     "disturbances.pushes[0].force_n: a force of 1e+12 N is above the limit: allowed a magnitude of at most 1000 N"),
+    ({"disturbances": {"pushes": [{"start_s": 0.1, "duration_s": 0.1, "torque_nm": [0, 200, 0]}]}},
+     "disturbances.pushes[0].torque_nm: a torque of 200 N·m is above the limit: allowed a magnitude of at most "
+     "100 N·m"),
+    ({"disturbances": {"wind": {"mean_mps": [1e6, 0, 0]}}},
+     "disturbances.wind.mean_mps: a wind speed of 1e+06 m/s is above the limit: allowed a magnitude of at most "
+     "120 m/s"),
+    ({"disturbances": {"wind": {"gusts": [{"start_s": 0.1, "duration_s": 0.1, "peak_mps": [90, 90, 0]}]}}},
+     "disturbances.wind.gusts[0].peak_mps: a gust peak of 127.279 m/s is above the limit"),
+    ({"sensors": {"rtk": {"latency_s": 0.0005}}},
+     "sensors.rtk.latency_s: 0.0005 s is not a whole number of physics ticks at 1000 Hz (allowed: multiples of "
+     "0.001 s)"),
+    ({"interference": [{"kind": "delay", "target": "baro", "start_s": 0.1, "duration_s": 0.1, "extra_s": 0.0003}]},
+     "interference[0].extra_s: 0.0003 s is not a whole number of physics ticks at 1000 Hz (allowed: multiples of "
+     "0.001 s)"),
+    ({"rates_hz": RATES_50, "disturbances": {"wind": {"rate_hz": 50}}},  # the default latencies at 50 Hz
+     "sensors.rtk.latency_s: 0.11 s is not a whole number of physics ticks at 50 Hz (allowed: multiples of 0.02 s)"),
+    ({"rates_hz": {name: 7 for name in RATES_50}, "disturbances": {"wind": {"rate_hz": 7}}},
+     "sensors.rtk.latency_s: 0.11 s is not a whole number of physics ticks at 7 Hz (allowed: multiples of "
+     "0.142857 s)"),
+    ({"disturbances": {"wind": {"rate_hz": 300}}},
+     "disturbances.wind.rate_hz: 300 Hz does not divide the physics rate 1000 Hz (allowed: a divisor of 1000)"),
+    ({"vehicle": {"hold_s": 0.05, "start_pos_m": [0, 0, -5]}},
+     "vehicle.start_pos_m: z = -5 m puts the vehicle's feet in the ground (they are 0.112 m below the body origin "
+     "of scene.xml): allowed z >= 0.112 m, or vehicle.start_on_ground: true"),
+    ({"vehicle": {"hold_s": 0.05, "start_pos_m": [0, 0, 0.05]}}, "vehicle.start_pos_m: z = 0.05 m puts"),
+    ({"duration_s": 2.0, "vehicle": {"hold_s": 5.0}},
+     "vehicle.hold_s: 5 s is not shorter than the flight (duration_s 2 s): the vehicle would never fly; "
+     "allowed < 2 s"),
+    ({"duration_s": 0.3, "vehicle": {"hold_s": 0.3}}, "vehicle.hold_s: 0.3 s is not shorter than the flight"),
+    ({"duration_s": 1e-3, "vehicle": {"hold_s": 0.0},
+      "estimator": {"ekf": {"align_s": 0.0}, "complementary": {"align_s": 0.0}}},
+     "duration_s: 0.001 s leaves 0.001 s of flight after vehicle.hold_s (0 s), less than one period of the slowest "
+     "rate (rates_hz.gnss: 10 Hz, 0.1 s), which would never update: allowed >= 0.1 s"),
+]
+
+
+@pytest.mark.parametrize("command", ["check", "run"])
+@pytest.mark.parametrize(("section", "expected"), REFUSED, ids=lambda x: str(x)[:40])
+def test_a_scenario_the_flight_cannot_take_is_refused_at_load(tmp_path, capsys, no_flight, command, section, expected):
+    path = _short(tmp_path, **section)
+    assert main([command, str(path), *(["--out", str(tmp_path / "o")] if command == "run" else [])]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: {expected}" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("section", [
+    {"vehicle": {"hold_s": 0.05, "start_on_ground": True, "start_pos_m": [0, 0, -5]}},  # z is the model's then
+    {"vehicle": {"hold_s": 0.05, "start_pos_m": [0, 0, 0.112]}},  # standing on its feet
+    {"duration_s": 0.15},  # 0.1 s of flight after the hold: one GNSS period
+    {"disturbances": {"pushes": [{"start_s": 0.1, "duration_s": 0.1, "force_n": [0, 0, 1000]}],
+                      "wind": {"mean_mps": [120, 0, 0]}}},
+])
+def test_the_limits_themselves_are_allowed(tmp_path, section):
+    load_scenario(_short(tmp_path, **section))
+
+
 # --- options and output folders --------------------------------------------------------------------------
 
 

@@ -11,6 +11,7 @@ import pytest
 import yaml
 
 from uavctl import batch, docblock
+from uavctl.disturbances import DisturbancesConfig, PushConfig
 from uavctl.flight import fly
 from uavctl.flightlog import FlightLog
 from uavctl.lockstep import FlightSpec, LockstepFlight, LockstepGroup, fly_lockstep
@@ -250,3 +251,19 @@ def test_the_readme_lockstep_block_is_the_recorded_measurement():
     assert sorted((r["n"], r["threads"]) for r in doc["rows"]) == [(n, t) for n in (1, 16, 64, 256) for t in (1, 2)]
     assert all(r["ratio"] == pytest.approx(r["rtf_per_vehicle"] / r["raw_rtf"]) for r in doc["rows"])
     assert docblock.read(lockstep_doc.README.read_text(), lockstep_doc.BLOCK) == lockstep_doc.render(doc, wall)
+
+
+def test_a_physics_blow_up_in_one_row_is_its_outcome_as_flown_alone():
+    """MuJoCo resets a batch row whose physics blows up (a push past the schema's bounds, set without
+    validation); the row's warning counters end that flight as diverged, bit for bit as alone, the others fly on."""
+    base = scenario_from_dict(SHORT)
+    push = PushConfig.model_construct(start_s=1.3, duration_s=0.1, force_n=(0.0, 0.0, 1e12))
+    blow_up = base.model_copy(update={"disturbances": DisturbancesConfig.model_construct(pushes=[push])})
+    specs = [FlightSpec(base, "pid", None, 1), FlightSpec(blow_up, "pid", None, 1),
+             FlightSpec(blow_up, "adrc", None, 2)]
+    done = _fly_all(specs, group_size=3, nthread=2)
+    for i, s in enumerate(specs):
+        assert done[i][1] is None
+        _same(done[i][0], fly(s.scenario, s.controller, s.estimator, s.seed))
+    assert [done[i][0].outcome for i in range(3)] == ["ok", "diverged", "diverged"]
+    assert done[1][0].outcome_time_s == 1.3 and "mjWARN_BADQACC" in done[1][0].outcome_cause

@@ -50,7 +50,7 @@ SHORT = {"name": "rnd", "duration_s": 1.5, "vehicle": {"hold_s": 0.3},
 
 
 def config(block: dict) -> RandomizeConfig:
-    scn = scenario_from_dict({"name": "x", "duration_s": 1.0, "randomize": block})
+    scn = scenario_from_dict({"name": "x", "duration_s": 2.0, "randomize": block})
     assert scn.randomize is not None
     return scn.randomize
 
@@ -77,7 +77,7 @@ def config(block: dict) -> RandomizeConfig:
 )
 def test_bad_blocks_name_the_field_and_what_is_allowed(block, expected):
     with pytest.raises(ScenarioError, match=expected) as info:
-        scenario_from_dict({"name": "x", "duration_s": 1.0, "randomize": block}, "f.yaml")
+        scenario_from_dict({"name": "x", "duration_s": 2.0, "randomize": block}, "f.yaml")
     assert str(info.value).startswith("f.yaml: ")
 
 
@@ -102,7 +102,7 @@ def test_same_seed_same_draw_and_in_another_process():
     assert draw(cfg, 7) == here
     code = (
         "from uavctl.scenario import scenario_from_dict; from uavctl.randomize import draw; "
-        f"print(repr(draw(scenario_from_dict({{'name': 'x', 'duration_s': 1.0, 'randomize': {FULL!r}}}).randomize, 7)))"
+        f"print(repr(draw(scenario_from_dict({{'name': 'x', 'duration_s': 2.0, 'randomize': {FULL!r}}}).randomize, 7)))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=ROOT)
     assert out.stdout.strip() == repr(here)

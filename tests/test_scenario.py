@@ -127,9 +127,9 @@ def test_a_partial_gain_block_keeps_the_other_tuned_gains():
     from uavctl.control.gains import load_tuned_gains
 
     tuned = load_tuned_gains()["ladrc"]
-    scn = scenario_from_dict({"name": "x", "duration_s": 1, "controller": {"ladrc": {"axis": {"omega_c": 20.0}}}})
+    scn = scenario_from_dict({"name": "x", "duration_s": 2, "controller": {"ladrc": {"axis": {"omega_c": 20.0}}}})
     assert scn.controller.ladrc.axis.omega_c == 20.0
     assert scn.controller.ladrc.axis.omega_o == tuned.axis.omega_o  # not the class default
     assert scn.controller.pid == load_tuned_gains()["pid"]
     with pytest.raises(ScenarioError, match=r"controller\.ladrc\.axis\.omega_c"):
-        scenario_from_dict({"name": "x", "duration_s": 1, "controller": {"ladrc": {"axis": {"omega_c": -1.0}}}})
+        scenario_from_dict({"name": "x", "duration_s": 2, "controller": {"ladrc": {"axis": {"omega_c": -1.0}}}})

@@ -22,7 +22,7 @@ import math
 from typing import Annotated, Any, Protocol
 
 import numpy as np
-from pydantic import Field, PlainValidator, model_validator
+from pydantic import Field, PlainValidator, field_validator, model_validator
 
 from uavctl.config import Strict
 from uavctl.interference import first_tick
@@ -44,6 +44,24 @@ def _vec3(v: Any) -> tuple[float, float, float]:
 
 Vec3 = Annotated[tuple[float, float, float], PlainValidator(_vec3)]
 NonNeg = Annotated[float, Field(ge=0.0)]
+
+# Upper bounds on what a scenario may ask of the physics. They are far above anything a multirotor flies
+# through, so they exclude no real case, and far below what makes MuJoCo's integration blow up (a generalized
+# acceleration above mjMAXVAL = 1e10, which MuJoCo answers by resetting the simulation; see uavctl/plant.py).
+# Wind: the highest surface gust ever measured is 113 m/s (Barrow Island, 1996, the WMO record); at 120 m/s
+# the drag on models/scene.xml's vehicle is 283 N (189 m/s² on its 1.5 kg).
+MAX_WIND_MPS = 120.0
+# A push of 1000 N is 68 g on the 1.5 kg vehicle (a hard collision, not a gust); 100 N·m is 1000 N at 0.1 m.
+MAX_PUSH_FORCE_N = 1000.0
+MAX_PUSH_TORQUE_NM = 100.0
+
+
+def _at_most(v: tuple[float, float, float], limit: float, what: str, unit: str) -> tuple[float, float, float]:
+    """`v` if its magnitude is at most `limit`; else a ValueError saying what is allowed."""
+    size = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if size > limit:
+        raise ValueError(f"{what} {size:g} {unit} is above the limit: allowed a magnitude of at most {limit:g} {unit}")
+    return v
 
 
 class TurbulenceConfig(Strict):
@@ -99,18 +117,23 @@ class GustConfig(Strict):
 
     The full wave rises to `peak_mps` (world frame, m/s) at mid-window and falls back to 0, so a gust
     ends (MIL-F-8785C's discrete gust is the rising half followed by a hold). start_s: s, >= 0;
-    duration_s: s, (0, 600].
+    duration_s: s, (0, 600]; |peak_mps| at most 120 m/s (MAX_WIND_MPS).
     """
 
     start_s: NonNeg
     duration_s: Annotated[float, Field(gt=0.0, le=600.0)]
     peak_mps: Vec3
 
+    @field_validator("peak_mps")
+    @classmethod
+    def _physical(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _at_most(v, MAX_WIND_MPS, "a gust peak of", "m/s")
+
 
 class WindConfig(Strict):
     """Wind in the world frame: mean + turbulence + gusts, updated at rate_hz (must divide the physics rate).
 
-    mean_mps: m/s, world. rate_hz: Hz, [1, 1000], default 100.
+    mean_mps: m/s, world, a speed of at most 120 m/s (MAX_WIND_MPS). rate_hz: Hz, [1, 1000], default 100.
     """
 
     mean_mps: Vec3 = (0.0, 0.0, 0.0)
@@ -118,17 +141,33 @@ class WindConfig(Strict):
     gusts: list[GustConfig] = Field(default_factory=list)
     rate_hz: Annotated[int, Field(ge=1, le=1000)] = 100
 
+    @field_validator("mean_mps")
+    @classmethod
+    def _physical(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _at_most(v, MAX_WIND_MPS, "a wind speed of", "m/s")
+
 
 class PushConfig(Strict):
     """A force and torque at the centre of mass, world frame, for `duration_s` from `start_s`.
 
-    force_n: N; torque_nm: N·m; start_s: s, >= 0; duration_s: s, (0, 3600]. Overlapping pushes add.
+    force_n: N, a magnitude of at most 1000 N (MAX_PUSH_FORCE_N); torque_nm: N·m, at most 100 N·m
+    (MAX_PUSH_TORQUE_NM); start_s: s, >= 0; duration_s: s, (0, 3600]. Overlapping pushes add.
     """
 
     start_s: NonNeg
     duration_s: Annotated[float, Field(gt=0.0, le=3600.0)]
     force_n: Vec3 = (0.0, 0.0, 0.0)
     torque_nm: Vec3 = (0.0, 0.0, 0.0)
+
+    @field_validator("force_n")
+    @classmethod
+    def _physical_force(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _at_most(v, MAX_PUSH_FORCE_N, "a force of", "N")
+
+    @field_validator("torque_nm")
+    @classmethod
+    def _physical_torque(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _at_most(v, MAX_PUSH_TORQUE_NM, "a torque of", "N·m")
 
 
 class PayloadChange(Strict):

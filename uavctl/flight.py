@@ -11,7 +11,8 @@ align, as a real vehicle stands still while its EKF aligns; the controllers take
 
 Only the plant, the sensors and the logging read the true state. The estimators see measurements and
 the controllers see estimates, unless the scenario asks for the labelled "truth" estimator.
-A crash (tilt, hard impact) or a divergence (NaN, runaway) ends the flight as an outcome, not an error.
+A crash (tilt, hard impact) or a divergence (NaN, runaway, or MuJoCo finding the physics unstable and
+resetting it) ends the flight as an outcome, not an error.
 
 With a `randomize` block, the flight's physical values are drawn from its seed (uavctl/randomize.py):
 the plant, sensors and wind use them; the controllers are built with the nominal mass and inertia.
@@ -218,13 +219,16 @@ class Flight:
         base, end, hold = s.base, s.n_ticks, s.hold_ticks
         k = self.k
         stop = end + 1 if n_ticks is None else min(k + n_ticks, end + 1)
-        step_physics, hold_still = plant.step, plant.hold
+        step_physics, hold_still, unstable = plant.step, plant.hold, plant.unstable
         try:
             while k < stop:
                 if visit(k):
                     break
                 step = base if k + base <= end else end - k
                 step_physics(step)
+                if unstable():  # MuJoCo reset the physics in these steps: nothing may fly on from its state
+                    self.physics_unstable(k)
+                    break
                 k += step
                 if k <= hold:
                     hold_still(k + base > hold)  # the last hold lets go
@@ -232,6 +236,14 @@ class Flight:
             self.plugin_failed(exc, k)
         self.k = k
         return not self.done
+
+    def physics_unstable(self, k: int) -> None:
+        """MuJoCo found the physics unstable in the steps after tick k and reset it: the flight has diverged at
+        k (the last state it saw), with MuJoCo's warning as the cause; no stage sees the reset state."""
+        log = self.log
+        log.outcome, log.outcome_cause = "diverged", self.plant.instability()
+        log.outcome_time_s = k * self.schedule.dt_s
+        self.done = True
 
     def plugin_failed(self, exc: PluginError, k: int) -> None:
         """A plug-in failed at tick k: the run's outcome, with the plug-in's name and error."""

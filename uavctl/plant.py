@@ -10,6 +10,7 @@ file's nominal values, which is what the controllers are told.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,15 @@ DEFAULT_MODEL = MODELS_DIR / "scene.xml"
 BODY = "quad"
 ROTORS = ("rotor1", "rotor2", "rotor3", "rotor4")
 SENSORS = ("accel", "gyro", "mag", "pos", "quat", "linvel", "sonar")
+# MuJoCo's checks in mj_step (mj_checkPos, mj_checkVel, mj_checkAcc): a NaN, an infinity or a magnitude above
+# mjMAXVAL (1e10) in qpos, qvel or qacc raises one of these warnings and, autoreset being on (the default),
+# resets the simulation (mj_resetData: the model's default pose at rest, time 0, applied forces cleared), then
+# steps on from there. The vehicle's true state then jumps where no force put it: the flight has diverged.
+UNSTABLE_WARNINGS = (
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+)
 
 
 class ModelError(ValueError):
@@ -76,6 +86,33 @@ def load_model(path: str | Path | None = None) -> mujoco.MjModel:
     if len(dyn) != 1:
         raise ModelError(f"{p}: the four rotors must share one dyntype (a mixed set flips the vehicle)")
     return model
+
+
+def rest_height(model: mujoco.MjModel) -> float:
+    """z of the vehicle body's origin when it stands level on flat ground at z = 0: the depth of its lowest
+    contact sphere (its feet) below the origin."""
+    body = model.body(BODY).id
+    feet = [
+        model.geom_pos[g, 2] - model.geom_size[g, 0]
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == body and model.geom_contype[g] and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+    ]
+    if not feet:
+        raise ModelError(f"body '{BODY}' has no contact spheres (feet) to stand on")
+    return -float(min(feet))
+
+
+def model_rest_height(path: str | Path | None) -> float:
+    """`rest_height` of a model file (compiled once per process while the file is unchanged)."""
+    p = _resolve_model(path)
+    if not p.is_file():
+        raise ModelError(f"model file not found: {p}")
+    return _rest_height_of(str(p.resolve()), p.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=16)
+def _rest_height_of(path: str, mtime_ns: int) -> float:
+    return rest_height(load_model(path))
 
 
 def _ellipsoid_projected_area(r: np.ndarray, u: np.ndarray) -> float:
@@ -176,6 +213,8 @@ class Plant:
         self._imu_view = d.sensordata[acc_adr : acc_adr + 6] if gyro_adr == acc_adr + 3 else None
         self._ground_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == 0}
         self._last_vz = 0.0
+        # the live counters of MuJoCo's instability warnings (cleared by mj_resetData in `reset`)
+        self._unstable_stats = tuple(d.warning[w] for w in UNSTABLE_WARNINGS)
         self.reset()
 
     def _randomize(self, physical: PhysicalDraw) -> None:
@@ -246,15 +285,7 @@ class Plant:
 
     def rest_height_m(self) -> float:
         """z of the body origin when the vehicle stands level on flat ground at z = 0."""
-        m = self.model
-        lowest = min(
-            m.geom_pos[g, 2] - m.geom_size[g, 0]
-            for g in range(m.ngeom)
-            if m.geom_bodyid[g] == self.body_id
-            and m.geom_contype[g]
-            and m.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
-        )
-        return -float(lowest)
+        return rest_height(self.model)
 
     def apply(self, thrusts_n: np.ndarray) -> None:
         """Command the four rotor thrusts (N); MuJoCo clamps to ctrlrange and applies the motor lag."""
@@ -360,6 +391,25 @@ class Plant:
         return sd[s_pos], sd[s_vel], list(quat_to_euler(w, x, y, z)), sd[s_gyro], quat
 
     # --- outcome -------------------------------------------------------------------------------
+    def unstable(self) -> bool:
+        """Whether MuJoCo has found the physics unstable (and reset it) since `reset`; cheap enough per step."""
+        a, b, c = self._unstable_stats
+        return bool(a.number or b.number or c.number)
+
+    def instability(self) -> str | None:
+        """MuJoCo's instability warning since `reset` (it then reset the simulation), as a cause, or None."""
+        for w in UNSTABLE_WARNINGS:
+            info, number = self._warning(w)
+            if number:
+                text = mujoco.mju_warningText(w, info)
+                return f"MuJoCo {mujoco.mjtWarning(w).name}: {text} MuJoCo reset the simulation."
+        return None
+
+    def _warning(self, w: int) -> tuple[int, int]:
+        """(lastinfo, number) of MuJoCo's warning counter w (a lockstep plant reads its batch row's)."""
+        stat = self.data.warning[w]
+        return int(stat.lastinfo), int(stat.number)
+
     def check_crash(self) -> str | None:
         """The cause if the vehicle has crashed now (tilt past the limit, or a hard ground impact), else None.
 

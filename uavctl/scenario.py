@@ -34,7 +34,7 @@ from uavctl.estimation.attitude import AhrsConfig
 from uavctl.estimation.complementary import ComplementaryConfig
 from uavctl.estimation.horizontal import HorizontalConfig
 from uavctl.gnss.config import JammerConfig, SpooferConfig
-from uavctl.interference import InterferenceEvent
+from uavctl.interference import Delay, InterferenceEvent, whole_ticks
 from uavctl.randomize import RandomizeConfig
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
 from uavctl.safe_yaml import InputError, read_yaml
@@ -232,12 +232,73 @@ class Scenario(Strict):
                 f"vehicle.hold_s: {self.vehicle.hold_s} s is shorter than the estimators' at-rest alignment "
                 f"({align} s, estimator.ekf.align_s / estimator.complementary.align_s): allowed >= {align}"
             )
+        self._whole_ticks()
+        self._physical()
         return self
+
+    def _physical(self) -> None:
+        """A flight that can happen: it starts above the ground, flies after its hold, and long enough for
+        every loop and sensor to update at least once (a shorter one has all-zero or one-sample metrics)."""
+        v = self.vehicle
+        if v.hold_s >= self.duration_s:
+            raise ValueError(
+                f"vehicle.hold_s: {v.hold_s:g} s is not shorter than the flight (duration_s {self.duration_s:g} s): "
+                f"the vehicle would never fly; allowed < {self.duration_s:g} s"
+            )
+        rates = self.rates_hz
+        slowest = min((n for n in RatesConfig.model_fields if n != "physics"), key=lambda n: getattr(rates, n))
+        period = 1.0 / getattr(rates, slowest)
+        if self.duration_s - v.hold_s < period - 1e-9:
+            raise ValueError(
+                f"duration_s: {self.duration_s:g} s leaves {self.duration_s - v.hold_s:g} s of flight after "
+                f"vehicle.hold_s ({v.hold_s:g} s), less than one period of the slowest rate "
+                f"(rates_hz.{slowest}: {getattr(rates, slowest)} Hz, {period:g} s), which would never update: "
+                f"allowed >= {v.hold_s + period:g} s"
+            )
+        if not v.start_on_ground:
+            self._above_ground()
+
+    def _above_ground(self) -> None:
+        """An airborne start with the feet in the ground: MuJoCo's contact throws the vehicle out (a start at
+        z = -5 m left at 95.6 m/s). The feet's depth is the model's (`plant.rest_height`)."""
+        from uavctl.plant import ModelError, model_rest_height  # here: it compiles the MuJoCo model
+
+        z = self.vehicle.start_pos_m[2]
+        try:
+            floor = model_rest_height(self.vehicle.model)
+        except ModelError:  # a missing or broken model file is reported where it is loaded (check, run)
+            floor = 0.0
+        if z < floor:
+            raise ValueError(
+                f"vehicle.start_pos_m: z = {z:g} m puts the vehicle's feet in the ground (they are {floor:g} m "
+                f"below the body origin of {self.vehicle.model}): allowed z >= {floor:g} m, or "
+                "vehicle.start_on_ground: true"
+            )
+
+    def _whole_ticks(self) -> None:
+        """The times the loop counts in physics ticks must be whole ticks at this physics rate (checked here, at
+        load, so that `check` refuses what building the flight would: sensors.py and interference.py convert
+        them with the same `whole_ticks`)."""
+        hz = self.rates_hz.physics
+        for name in SensorsConfig.model_fields:
+            latency = getattr(getattr(self.sensors, name), "latency_s", None)
+            if latency is not None:
+                whole_ticks(latency, hz, f"sensors.{name}.latency_s")
+        for i, ev in enumerate(self.interference):
+            if isinstance(ev, Delay):
+                whole_ticks(ev.extra_s, hz, f"interference[{i}].extra_s")
+        wind_hz = self.disturbances.wind.rate_hz
+        if hz % wind_hz:
+            raise ValueError(
+                f"disturbances.wind.rate_hz: {wind_hz} Hz does not divide the physics rate {hz} Hz "
+                f"(allowed: a divisor of {hz})"
+            )
 
 
 # --- loading -------------------------------------------------------------------------------------
 
 _INDEX = re.compile(r"^(\w+)\[(\d+)\]$")
+_NAMES_ITS_KEY = re.compile(r"^\w+(\[\d+\])?(\.\w+(\[\d+\])?)*: ")
 TAGS = ("kind", "dist")  # the tag fields of the discriminated unions (interference kinds, distributions)
 
 
@@ -340,7 +401,10 @@ def format_validation_error(source: str, exc: ValidationError, raw: Any) -> str:
             msg = f"unknown key; allowed keys: {', '.join(allowed)}" if allowed else "unknown key"
         elif "input" in err and err["type"] != "missing" and not isinstance(err["input"], dict):
             msg = f"{msg} (got {err['input']!r})"
-        lines.append(f"{source}: {path}: {msg}")
+        if not loc and _NAMES_ITS_KEY.match(msg):  # a whole-scenario check that names the key itself
+            lines.append(f"{source}: {msg}")
+        else:
+            lines.append(f"{source}: {path}: {msg}")
     return "\n".join(lines)
 
 

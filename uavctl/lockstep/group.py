@@ -114,6 +114,16 @@ class LockstepGroup:
                 every = np.array(active, dtype=np.int64)
             step = base if k + base <= end else end - k
             physics.step(ids, step)
+            # as the solo loop: a flight whose physics MuJoCo reset ends before any stage sees the reset state
+            if diverged := [i for i in physics.unstable() if i in active]:
+                for i in diverged:
+                    flights[i].physics_unstable(k)
+                    self._finish(i, k, on_done)
+                active = [i for i in active if i not in diverged]
+                if not active:
+                    break
+                ids = self._ids(active)
+                every = np.array(active, dtype=np.int64)
             k += step
             if k <= hold:
                 physics.hold(ids, k + base > hold)  # the last hold lets go

@@ -18,8 +18,10 @@ import numpy as np
 from mujoco import batch as mj_batch
 
 from uavctl.mujoco_env import mujoco
-from uavctl.plant import Plant
+from uavctl.plant import UNSTABLE_WARNINGS, Plant
 
+_LO, _HI = UNSTABLE_WARNINGS[0], UNSTABLE_WARNINGS[-1] + 1  # MuJoCo numbers them one after the other
+assert tuple(range(_LO, _HI)) == UNSTABLE_WARNINGS
 # MjData's integration state (mjSTATE_INTEGRATION, what a batch row holds) as bindable fields
 STATE_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "qfrc_applied", "xfrc_applied")
 
@@ -50,6 +52,18 @@ class RowPlant(Plant):
         self._xfrc = physics.xfrc[i]
         self._ncon = physics.ncon[i : i + 1]
         self._time = physics.time[i : i + 1]
+        self._warnings = physics.warning[i]
+
+    def unstable(self) -> bool:
+        if self._physics is None:
+            return super().unstable()
+        return bool(self._warnings[_LO:_HI, 1].any())
+
+    def _warning(self, w: int) -> tuple[int, int]:
+        if self._physics is None:
+            return super()._warning(w)
+        lastinfo, number = self._warnings[w].tolist()  # the row holds MuJoCo's mjWarningStat {lastinfo, number}
+        return lastinfo, number
 
     def step(self, n: int = 1) -> None:
         if self._physics is not None:
@@ -81,6 +95,9 @@ class BatchPhysics:
         self.xfrc, self.qfrc = b.bind("xfrc_applied"), b.bind("qfrc_applied")
         self.time, self.ncon = b.bind("time"), b.bind("ncon")
         self.sensordata = b.bind("sensordata")
+        # (nsim, mjNWARNING, 2): each simulation's live warning counters, as mjWarningStat {lastinfo, number}
+        self.warning = b.warning
+        self._unstable = b.warning[:, _LO:_HI, 1]  # a view: the instability warnings' numbers
         self._scratch = mujoco.MjData(base)
         self._start_qpos = np.array([p._start_qpos for p in plants])  # each plant's hold pose (Plant.hold)
         for i, p in enumerate(plants):
@@ -104,6 +121,11 @@ class BatchPhysics:
         self.qvel[rows] = 0.0
         if last:
             self.qfrc[rows] = 0.0
+
+    def unstable(self) -> list[int]:
+        """The simulations MuJoCo has found unstable (and reset) since they were attached (`Plant.unstable`)."""
+        numbers = self._unstable
+        return np.flatnonzero(numbers.any(axis=1)).tolist() if numbers.any() else []
 
     def contacts(self, i: int) -> mujoco.MjData:
         """Simulation i's MjData (its contacts from the last step), in a scratch MjData overwritten each call."""
