@@ -20,6 +20,7 @@ import numpy as np
 
 HeightSource = Literal["ultrasonic", "rtk", "gnss", "baro", "none"]
 GnssFix = Literal["rtk_fixed", "gnss", "none"]
+FIX_CODES: dict[str, int] = {"none": 0, "gnss": 1, "rtk_fixed": 2}  # a fix as a number (the log, the gym)
 
 
 class TrueState(NamedTuple):

@@ -14,7 +14,7 @@ for the three axes per tick.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -482,6 +482,7 @@ class _AttitudeBase:
 
     axis_class: type[AdrcAxis] | type[LinearAdrcAxis]
     gains_class: type[AdrcGains] | type[LinearAdrcGains]
+    kernel: Callable  # (params, state, setpoint, euler, out): the three axes in one call
 
     def __init__(
         self,
@@ -512,6 +513,12 @@ class _AttitudeBase:
         for i, a in enumerate(axes):
             a.params, a.state = self.params[i], self.state[i]
 
+    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
+        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
+        out = np.empty(3)
+        self.kernel(self.params, self.state, setpoint_rad, att.euler_rad, out)
+        return out
+
     def applied(self, torque_b: np.ndarray | tuple[float, float, float]) -> None:
         """Tell the observers the torque the mixer actually commanded, if it had to saturate further."""
         self.state[:, U] = torque_b
@@ -527,12 +534,7 @@ class AdrcAttitude(_AttitudeBase):
 
     axis_class = AdrcAxis
     gains_class = AdrcGains
-
-    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
-        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
-        out = np.empty(3)
-        _adrc_attitude(self.params, self.state, setpoint_rad, att.euler_rad, out)
-        return out
+    kernel = staticmethod(_adrc_attitude)
 
 
 class LinearAdrcAttitude(_AttitudeBase):
@@ -540,9 +542,4 @@ class LinearAdrcAttitude(_AttitudeBase):
 
     axis_class = LinearAdrcAxis
     gains_class = LinearAdrcGains
-
-    def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
-        """Roll, pitch, yaw setpoints (rad) and the attitude estimate -> body torque (3,), N·m."""
-        out = np.empty(3)
-        _ladrc_attitude(self.params, self.state, setpoint_rad, att.euler_rad, out)
-        return out
+    kernel = staticmethod(_ladrc_attitude)

@@ -117,9 +117,10 @@ class HeightController:
         """Height setpoint (m), altitude estimate and estimated roll, pitch (rad) -> collective (N).
 
         While the estimate says its vertical acceleration is not measured (`health["accel"]` False: the EKF
-        isolated the accelerometer, or the IMU gave no data), the acceleration loop is bypassed and the
-        vertical-speed loop's output is the commanded acceleration, as ArduPilot's AC_PosControl does in its
-        vibration-compensation mode: feeding back a frozen or wrong az would wind its integral to a limit.
+        isolated the accelerometer, or the IMU gave no data), the acceleration loop is bypassed, as
+        ArduPilot's AC_PosControl does in its vibration-compensation mode (feeding back a frozen or wrong az
+        would wind its integral to a limit): the commanded acceleration is _VIBE_P times the vertical-speed
+        loop's output plus the acceleration loop's integral, which then integrates the speed error.
         """
         thrust, self.saturated = _cascade(
             self.params,

@@ -52,7 +52,17 @@ import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
-from uavctl.estimation.fdi import HEALTHY, ISOLATED, STATE_NAMES, SUSPECT, FdiConfig, FdiEvent, HeightFdi
+from uavctl.estimation.fdi import (
+    HEALTHY,
+    ISOLATED,
+    STATE_NAMES,
+    SUSPECT,
+    Z_999,
+    FdiConfig,
+    FdiEvent,
+    HeightFdi,
+    chi2_quantile,
+)
 from uavctl.estimation.heights import (
     SOURCE_PRIORITY,
     UNBIASED_SOURCES,
@@ -454,12 +464,7 @@ class _Health:
 
 _MIN_RUN_SAMPLES = 6  # fewer points leave the fitted curvature too uncertain to mean anything
 _CHECK_NU = 2.0  # a source's latest normalized innovation must be this far out to be fitted
-
-
-def _chi2_quantile_999(dof: int) -> float:
-    """The 99.9 % chi-square quantile, Wilson-Hilferty: k·(1 − 2/(9k) + z·sqrt(2/(9k)))³, z = 3.09."""
-    c = 2.0 / (9.0 * dof)
-    return dof * (1.0 - c + 3.09 * math.sqrt(c)) ** 3
+_DIFFER_SIGMA = 3.0  # two sources' residuals differ when apart by more than this many σ of their difference
 
 
 @dataclass(slots=True)
@@ -573,12 +578,12 @@ class _AccelCheck:
         fits = {}
         for src in cands:
             fit = _fit_run(self._runs[src], t_s)
-            if fit.chi2 > _chi2_quantile_999(fit.n - 3) or fit.a * self._runs[src].sign <= 0.0:
+            if fit.chi2 > chi2_quantile(fit.n - 3, Z_999) or fit.a * self._runs[src].sign <= 0.0:
                 return None
             fits[src] = fit
         wsum = sum(1.0 / f.a_var for f in fits.values())
         a = sum(f.a / f.a_var for f in fits.values()) / wsum
-        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > _chi2_quantile_999(len(fits) - 1):
+        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > chi2_quantile(len(fits) - 1, Z_999):
             return None
         if abs(a) < cfg.accel_check_min_mps2 or a * a < cfg.accel_check_sigma**2 / wsum:
             return None
@@ -586,7 +591,7 @@ class _AccelCheck:
         drift, drift_s = self._runs[best].y, self._runs[best].s
         for src in fresh:
             other = self._runs[src]
-            if src not in fits and (other.y - drift) ** 2 > 9.0 * (other.s + drift_s):
+            if src not in fits and (other.y - drift) ** 2 > _DIFFER_SIGMA**2 * (other.s + drift_s):
                 return None
         for run in self._runs.values():
             run.restart(0.0)
@@ -595,7 +600,8 @@ class _AccelCheck:
 
 
 class AltitudeEkf:
-    """Altitude estimator protocol: `step(t_s, accel_up_mps2, heights)` at the estimator rate, `reset(z0)`."""
+    """The paper's altitude EKF with fault detection and isolation (module docstring), as an
+    AltitudeEstimator: `step(t_s, accel_up_mps2, heights)` at the estimator rate, `reset(z0)`."""
 
     kind = "ekf"
     sensor_names: tuple[str, ...] = (*SOURCE_PRIORITY, "accel")
@@ -885,7 +891,7 @@ class AltitudeEkf:
         for other, tr in con.tracks.items():
             if other in sources or fdi.isolated(other) or t_s - tr.t > self._timeout or not fdi.vouches(other):
                 continue
-            if all(con.differ(src, other, 9.0) for src in sources if src in con.tracks):
+            if all(con.differ(src, other, _DIFFER_SIGMA**2) for src in sources if src in con.tracks):
                 return True
         return False
 

@@ -36,9 +36,8 @@ class ComplementaryConfig(Strict):
 
 
 class ComplementaryFilter:
-    """Altitude estimator protocol: `step(t_s, accel_up_mps2, heights)`, `reset(z0)`.
-
-    It carries no covariance: its stds are NaN.
+    """The complementary filter the paper compares its EKF with (the AltitudeEstimator protocol:
+    `step(t_s, accel_up_mps2, heights)`, `reset(z0)`). It carries no covariance: its stds are NaN.
     """
 
     kind = "complementary"

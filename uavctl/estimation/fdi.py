@@ -123,7 +123,7 @@ class WindowedNis:
     def __init__(self, n: int) -> None:
         self._q: deque[float] = deque(maxlen=n)
         self._sum = 0.0
-        self._limit = chi2_quantile(n, 3.09)
+        self._limit = chi2_quantile(n, Z_999)
 
     def update(self, nis: float) -> bool:
         """Add one normalised innovation squared; True when the full window fails."""
@@ -132,6 +132,9 @@ class WindowedNis:
         self._q.append(nis)
         self._sum += nis
         return len(self._q) == self._q.maxlen and self._sum > self._limit
+
+
+Z_999 = 3.09  # the standard normal's 99.9 % quantile (one-sided)
 
 
 def chi2_quantile(dof: int, z: float) -> float:

@@ -26,7 +26,8 @@ class RawConfig(Strict):
 
 
 class RawHeight:
-    """Altitude estimator protocol: `step(t_s, accel_up_mps2, heights)`, `reset(z0)`."""
+    """The raw data the paper plots beside its filters: the active reference's latest height, unfiltered
+    (the AltitudeEstimator protocol: `step(t_s, accel_up_mps2, heights)`, `reset(z0)`)."""
 
     kind = "raw"
     sensor_names: tuple[str, ...] = SOURCE_PRIORITY

@@ -13,7 +13,7 @@ import numpy as np
 
 from uavctl.estimation.fdi import ISOLATED
 from uavctl.flight import Flight
-from uavctl.messages import Measurements
+from uavctl.messages import FIX_CODES, Measurements
 from uavctl.sensors import SensorSuite
 
 ESTIMATE_NAMES = (
@@ -32,7 +32,6 @@ TRUTH_NAMES = (
     "true_x_m", "true_y_m", "true_z_m", "true_vx_m_s", "true_vy_m_s", "true_vz_m_s",
     "true_roll_rad", "true_pitch_rad", "true_yaw_rad", "true_p_rad_s", "true_q_rad_s", "true_r_rad_s",
 )  # fmt: skip
-_FIX = {"none": 0.0, "gnss": 1.0, "rtk_fixed": 2.0}
 NEVER_S = 1e3  # the age of a sample that has not arrived yet, s
 
 
@@ -95,7 +94,7 @@ def observe(flight: Flight, tap: SampleTap | None, health: bool, privileged: boo
         imu, baro, gnss = tap.imu, tap.baro, tap.gnss
         values += [0.0] * 6 + [NEVER_S] if imu is None else [*imu.accel_b.tolist(), *imu.gyro_b.tolist(), t - imu.t_s]
         values += [0.0, NEVER_S] if baro is None else [baro.height_m, t - baro.t_s]
-        values += [0.0] * 4 + [NEVER_S] if gnss is None else [*gnss.pos_w.tolist(), _FIX[gnss.fix], t - gnss.t_s]
+        values += [0.0] * 4 + [NEVER_S] if gnss is None else [*gnss.pos_w.tolist(), FIX_CODES[gnss.fix], t - gnss.t_s]
     if health:
         values += [float(h != ISOLATED) for h in flight.navigation.health_row()]  # 1: not isolated by the EKF
     if privileged:

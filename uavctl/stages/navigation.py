@@ -17,13 +17,12 @@ from uavctl.estimation.attitude import AccelFreeze, Ahrs, TruthAttitude
 from uavctl.estimation.horizontal import HorizontalEstimator
 from uavctl.flightlog import COL, HEIGHT_PREFIX, HEIGHT_SOURCES, Columns
 from uavctl.gnss.receiver import FIX_NAMES
-from uavctl.messages import AltitudeEstimate, GnssSample, HeightSample, Measurements
+from uavctl.messages import FIX_CODES, AltitudeEstimate, GnssSample, HeightSample, Measurements
 from uavctl.plant import Plant
 from uavctl.stages.bus import Bus
 
 MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
-_FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
 _FIX_STATE = {name: i for i, name in enumerate(FIX_NAMES)}  # GnssStatus.fix_type -> the log's code
 _GNSS_USE = {"none": 0, "fused": 1, "rejected": 2, "spoofed": 3}  # HorizontalEstimate.gnss_use
 
@@ -57,7 +56,7 @@ class HeightObservations:
             if h is not None and not self.gnss_held_out:
                 pending.append(h)
                 self.gnss_z = h.z_m
-                self.fix = _FIX_CODE[meas.gnss.fix]
+                self.fix = FIX_CODES[meas.gnss.fix]
         if meas.range is not None:
             h = self._range_to_height(meas.range, euler_rad)
             pending.append(h)
