@@ -24,7 +24,7 @@ from uavctl.estimation import (
     make_altitude_estimator,
     make_altitude_estimators,
 )
-from uavctl.estimation.altitude_ekf import AltitudeFilter, _matmul
+from uavctl.estimation.ekf_core import AltitudeFilter, _matmul
 from uavctl.estimation.heights import (
     ReferenceConfig,
     ReferenceSelector,

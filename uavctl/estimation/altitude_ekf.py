@@ -32,7 +32,7 @@ and the gate would declare the best sensor faulty. The signature that tells this
 reference: the residual of a reference against the IMU-only (dead-reckoned) height grows
 quadratically, r(τ) = c0 + c1·τ + (a/2)·τ² with a = the unmodelled acceleration, by the same a in
 every unbiased reference, whereas a jump in one reference is a step (a = 0) and a walk-off is a ramp
-(a = 0) in that source only. `_AccelCheck` fits that quadratic to each source's residuals since its
+(a = 0) in that source only. `AccelCheck` fits that quadratic to each source's residuals since its
 innovations last changed sign; a significant, well-fitting, common a flags "accel" bad for
 `bad_accel_hold_s`. Meanwhile b3's random walk is inflated (it re-converges in about a second), its
 variance and that of z and vz are inflated once by the detected error, and the unbiased references
@@ -42,26 +42,37 @@ they are not declared faulty for the IMU's fault.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
+from uavctl.estimation.accel_check import DIFFER_SIGMA, AccelCheck
+from uavctl.estimation.ekf_core import (
+    AZ,
+    B1,
+    B3,
+    H_BARO,
+    H_HEIGHT,
+    VZ,
+    Z,
+    altitude_filter,
+    ekf_step,
+    fuse_delayed,
+    fuse_height,
+)
 from uavctl.estimation.fdi import (
     HEALTHY,
     ISOLATED,
     STATE_NAMES,
     SUSPECT,
-    Z_999,
     FdiConfig,
     FdiEvent,
     HeightFdi,
-    chi2_quantile,
 )
 from uavctl.estimation.heights import (
     SOURCE_PRIORITY,
@@ -70,25 +81,8 @@ from uavctl.estimation.heights import (
     ReferenceSelector,
 )
 from uavctl.flightlog import FlightLog, HealthEvent
-from uavctl.jit import fma, kernel
 from uavctl.messages import AltitudeEstimate, HeightSample, HeightSource
 from uavctl.registry import settings
-
-Z, VZ, AZ, B1, B2, B3 = range(6)
-
-# The transition Jacobian A = ∂f/∂X of f(X) = [vz, az, 0, 0, 0, 0] (eq. 18); it is constant.
-_A = np.zeros((6, 6))
-_A[Z, VZ] = 1.0
-_A[VZ, AZ] = 1.0
-
-# Measurement rows (eq. 23 replaced by one row per sensor).
-_H_ACCEL = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 1.0]])
-_H_BARO = np.array([[1.0, 0.0, 0.0, 1.0, 0.0, 0.0]])
-_H_HEIGHT = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-_H_VZ = np.array([[0.0, 1.0, 0.0, 0.0, 0.0, 0.0]])
-_H_AZ = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
-# The rows of zeros and ones, whose products the kernels below compute exactly.
-_UNIT_ROWS = frozenset(map(id, (_H_ACCEL, _H_BARO, _H_HEIGHT, _H_VZ, _H_AZ)))
 
 
 class EkfConfig(Strict):
@@ -155,304 +149,6 @@ class EkfConfig(Strict):
     variance is grown until its innovation is this many sigma, and it is fused; (0, 100]."""
 
 
-# The covariance maths below reproduces numpy's products bit for bit. numpy hands a 6x6 matrix product to
-# OpenBLAS's dgemm, whose kernel sums each entry as acc = 0; acc = fma(a[i, k], b[k, j], acc) for k = 0..5
-# (checked against numpy on random matrices); a (1x6)·(6x1) product goes to ddot, which sums the same way.
-# filterpy's general-purpose predict/update allocate about ten small arrays per call and the products cost
-# a BLAS call each; these in-place kernels on filterpy's own x, P, K do the same operations in one call.
-
-
-@kernel
-def _dot(h: np.ndarray, v: np.ndarray) -> float:
-    """h·v of a 1x6 row and a 6x1 column, in ddot's order."""
-    acc = 0.0
-    for k in range(6):
-        acc = fma(h[0, k], v[k, 0], acc)
-    return acc
-
-
-@kernel
-def _matmul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """out = a·b for 6x6 matrices, in dgemm's order."""
-    for i in range(6):
-        for j in range(6):
-            acc = 0.0
-            for k in range(6):
-                acc = fma(a[i, k], b[k, j], acc)
-            out[i, j] = acc
-
-
-@kernel
-def _predict(x: np.ndarray, p: np.ndarray, f: np.ndarray, q: np.ndarray, dt: float, fp: np.ndarray) -> None:
-    """Eq. 17 for X and P = F·P·Fᵀ + Q in place (fp: 6x6 scratch).
-
-    X(k+1|k) = X + f(X)Δt + A·f(X)·Δt²/2 with f(X) = A·X = [vz, az, 0, 0, 0, 0] and A·f(X) = [az, 0, ...]:
-    z += vz·Δt + az·Δt²/2, vz += az·Δt, the rest unchanged (adding 0·Δt to them changes nothing: no state
-    is ever −0, sums starting from +0 cannot produce one).
-    """
-    c = 0.5 * dt * dt
-    x[0, 0] = x[0, 0] + x[1, 0] * dt + x[2, 0] * c
-    x[1, 0] = x[1, 0] + x[2, 0] * dt
-    _matmul(f, p, fp)
-    for i in range(6):
-        for j in range(6):
-            acc = 0.0
-            for k in range(6):
-                acc = fma(fp[i, k], f[j, k], acc)  # (F·P)·Fᵀ
-            p[i, j] = acc + q[i, j]
-
-
-@kernel
-def _innovation(x: np.ndarray, p: np.ndarray, h: np.ndarray, z: float, r: float) -> tuple[float, float]:
-    """y = z − h·x and S = (h·P)·hᵀ + r for a row h of zeros and ones.
-
-    (h·P)_j is then a sum of selected entries of P, exact or rounded once in any order, so it equals
-    numpy's (gemv) result.
-    """
-    s = 0.0
-    for j in range(6):
-        hp = 0.0
-        for k in range(6):
-            hp = fma(h[0, k], p[k, j], hp)
-        s = fma(hp, h[0, j], s)
-    return z - _dot(h, x), s + r
-
-
-@kernel
-def _scalar_update(
-    x: np.ndarray,
-    p: np.ndarray,
-    h: np.ndarray,
-    pht: np.ndarray,
-    k: np.ndarray,
-    z: float,
-    r: float,
-    unit_row: bool,
-    ikh: np.ndarray,
-    ikhp: np.ndarray,
-) -> tuple[float, float]:
-    """One scalar update in place; returns (y, S). `pht` is P·hᵀ, computed here if h is a row of zeros
-    and ones (its entries are then exact sums of selected entries of P); `ikh`, `ikhp`: 6x6 scratch.
-
-    Eq. 22, 25 and eq. 26 in the Joseph form filterpy uses: S = h·P·hᵀ + r, K = P·hᵀ/S,
-    x += K·(z − h·x), P = (I − K·h)·P·(I − K·h)ᵀ + K·r·Kᵀ.
-    """
-    if unit_row:
-        for i in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc = fma(p[i, j], h[0, j], acc)
-            pht[i, 0] = acc
-    s = _dot(h, pht) + r
-    y = z - _dot(h, x)
-    for i in range(6):
-        k[i, 0] = pht[i, 0] / s
-        x[i, 0] = x[i, 0] + k[i, 0] * y
-    for i in range(6):
-        for j in range(6):
-            ikh[i, j] = (1.0 if i == j else 0.0) - k[i, 0] * h[0, j]
-    _matmul(ikh, p, ikhp)
-    for i in range(6):
-        for j in range(6):
-            acc = 0.0
-            for m in range(6):
-                acc = fma(ikhp[i, m], ikh[j, m], acc)  # ((I − K·h)·P)·(I − K·h)ᵀ
-            p[i, j] = acc + (k[i, 0] * k[j, 0]) * r
-    return y, s
-
-
-@kernel
-def _step(
-    x: np.ndarray,
-    p: np.ndarray,
-    f: np.ndarray,
-    q: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    imu: np.ndarray,
-    dt_f: float,
-    dt: float,
-    predict: bool,
-    zupt: bool,
-    r_zupt: float,
-    has_accel: bool,
-    accel_up: float,
-    r_accel: float,
-) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
-    """The start of one estimator step in place: predict, the at-rest updates, the accelerometer.
-
-    X is predicted over dt_f, the step F was built for (`AltitudeFilter.set_dt`). `imu` = [zs, vs, a] is
-    the accelerometer check's IMU-only height, speed and held acceleration (`_AccelCheck`), dead-reckoned
-    over the step's own dt, zs += vs·Δt + ½·a·Δt², vs += a·Δt, and then given the new
-    bias-corrected reading a = accel_up − b3; it is re-anchored to the filter's z, vz when either is 1 m
-    (m/s) or more off. `work`: 3x6x6 scratch. Returns (dz, dv, re-anchored) for the check's stored
-    residuals, the last update's (y, S), and z, vz, az, σz, σvz for the estimate.
-    """
-    fp, ikh, pht = work[0], work[1], work[2][:, :1]
-    y, s = math.nan, math.nan
-    if predict:
-        _predict(x, p, f, q, dt_f, fp)
-        imu[0] += imu[1] * dt + 0.5 * imu[2] * dt * dt
-        imu[1] += imu[2] * dt
-    if zupt:
-        # At-rest alignment (not in the paper; the standard INS zero-velocity update): vz = 0 and az = 0
-        # make b3 observable from the accelerometer alone before the flight starts.
-        y, s = _scalar_update(x, p, _H_VZ, pht, k, 0.0, r_zupt, True, ikh, fp)
-        y, s = _scalar_update(x, p, _H_AZ, pht, k, 0.0, r_zupt, True, ikh, fp)
-    dz, dv, anchored = 0.0, 0.0, False
-    if has_accel:
-        imu[2] = accel_up - x[B3, 0]
-        dz, dv = x[Z, 0] - imu[0], x[VZ, 0] - imu[1]
-        if not (-1.0 < dz < 1.0 and -1.0 < dv < 1.0):
-            imu[0], imu[1], anchored = x[Z, 0], x[VZ, 0], True
-        # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
-        y, s = _scalar_update(x, p, _H_ACCEL, pht, k, accel_up, r_accel, True, ikh, fp)
-    return dz, dv, anchored, y, s, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ])
-
-
-@kernel
-def _gated_update(
-    x: np.ndarray,
-    p: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    h: np.ndarray,
-    pht: np.ndarray,
-    unit_row: bool,
-    y: float,
-    s: float,
-    z: float,
-    r: float,
-    gate2: float,
-    clip: bool,
-    fuse: bool,
-) -> tuple[bool, float, float, float, float, float, float, float]:
-    """Gate a height sample with innovation y (variance S) and, if it passes and `fuse`, fuse it in place.
-
-    The gate: y² <= gate²·S. With `clip` (bad vertical accelerometer, unbiased source; PX4) a failing
-    sample is not rejected: its innovation is clipped to the gate, z_fused = z − y + sign(y)·sqrt(gate²·S),
-    so that one sample cannot pull the state too far. Returns whether the sample passed (or was clipped),
-    the update's (y, S) (NaN if none), and z, vz, az, σz, σvz for the estimate.
-    """
-    passed = y * y <= gate2 * s
-    z_fused = z
-    if clip and not passed:
-        z_fused = z - y + math.copysign(math.sqrt(gate2 * s), y)
-        passed = True
-    uy, us = math.nan, math.nan
-    if passed and fuse:
-        uy, us = _scalar_update(x, p, h, pht, k, z_fused, r, unit_row, work[1], work[0])
-    return passed, uy, us, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ])
-
-
-@kernel
-def _fuse_height(
-    x: np.ndarray,
-    p: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    baro: bool,
-    z: float,
-    r: float,
-    gate2: float,
-    clip: bool,
-    fuse: bool,
-) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
-    """`_gated_update` of an undelayed sample, whose row h (the baro's or the references') is of zeros
-    and ones; returns its innovation (y, S) = (z − h·x, h·P·hᵀ + r) and `_gated_update`'s values."""
-    h = _H_BARO if baro else _H_HEIGHT
-    y, s = _innovation(x, p, h, z, r)
-    passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
-        x, p, k, work, h, work[2][:, :1], True, y, s, z, r, gate2, clip, fuse
-    )
-    return y, s, passed, uy, us, zz, vz, az, z_std, vz_std
-
-
-@kernel
-def _fuse_delayed(
-    x: np.ndarray,
-    p: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    h: np.ndarray,
-    hp: np.ndarray,
-    pht: np.ndarray,
-    z: float,
-    r: float,
-    gate2: float,
-    clip: bool,
-    fuse: bool,
-) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
-    """`_fuse_height` for a delayed sample's general row h, given numpy's h·P and P·hᵀ (gemv, whose
-    summation order the kernels do not reproduce); y = z − h·x and S = (h·P)·hᵀ + r sum as ddot does."""
-    y = z - _dot(h, x)
-    s = _dot(hp, h.T) + r
-    passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
-        x, p, k, work, h, pht, False, y, s, z, r, gate2, clip, fuse
-    )
-    return y, s, passed, uy, us, zz, vz, az, z_std, vz_std
-
-
-@functools.cache
-def _altitude_filter() -> type:
-    """The AltitudeFilter class, made on first use: filterpy imports scipy.stats (about 1 s), which
-    reading a scenario's EkfConfig does not need."""
-    from filterpy.kalman import ExtendedKalmanFilter
-
-    class AltitudeFilter(ExtendedKalmanFilter):
-        """filterpy's EKF with the paper's second-order prediction (eq. 17) and a scalar update.
-
-        filterpy's object holds x, P, F, Q, K, y and S; `predict` and `update_scalar` replace its
-        general-purpose methods by the kernels above, which update x, P and K in place. `AltitudeEkf.step`
-        runs a whole step on these arrays in one kernel call (`_step`) and one per height sample.
-        """
-
-        def __init__(self) -> None:
-            super().__init__(dim_x=6, dim_z=1)
-            self.dt = -1.0  # s, the step F was built for
-            self.work = np.zeros((3, 6, 6))  # scratch of the kernels, and views of it
-            self._fp, self._ikh, self._pht = self.work[0], self.work[1], self.work[2][:, :1]
-
-        @staticmethod
-        def f(x: np.ndarray) -> np.ndarray:
-            """Eq. 17's f(X): the time derivative of the state (constant-acceleration kinematics)."""
-            return _A @ x
-
-        def set_dt(self, dt: float, q: np.ndarray) -> None:
-            """Set the step length and its process noise.
-
-            Departure from eq. 20 (Ω = I + AΔt): P is propagated with Ω = I + AΔt + A²Δt²/2, the same
-            second-order expansion eq. 17 uses for X, so X and P follow one transition; A³ = 0, so this
-            is the exact exp(AΔt) of the constant-acceleration model.
-            """
-            if abs(dt - self.dt) > 1e-9:  # the estimator runs at a fixed rate: rebuild F rarely
-                self.dt = dt
-                self.F = np.eye(6) + _A * dt + (_A @ _A) * (0.5 * dt * dt)
-            self.Q = q
-
-        def predict(self, u: object = 0) -> None:
-            """Eq. 17 for X, P = F·P·Fᵀ + Q (eq. 20 with Ω = F), in place (no prior copies kept)."""
-            _predict(self.x, self.P, self.F, self.Q, self.dt, self._fp)
-
-        def update_scalar(self, z: float, h: np.ndarray, r: float) -> None:
-            """filterpy's `update` specialised for one scalar measurement with a linear row `h` (1x6).
-
-            Same maths as the general call; the scalar S needs no matrix inverse. For a general row P·hᵀ
-            is numpy's (a gemv, whose summation order the kernel does not reproduce).
-            """
-            unit_row = id(h) in _UNIT_ROWS
-            pht = self._pht if unit_row else self.P @ h.T
-            self.y, self.S = _scalar_update(self.x, self.P, h, pht, self.K, z, r, unit_row, self._ikh, self._fp)
-
-    return AltitudeFilter
-
-
-def __getattr__(name: str) -> object:
-    if name == "AltitudeFilter":
-        return _altitude_filter()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 @dataclass(slots=True)
 class _Health:
     """Gate bookkeeping of one sensor."""
@@ -460,143 +156,6 @@ class _Health:
     healthy: bool = True
     fail_since: float | None = None  # s, start of the current run of gate failures
     pass_since: float | None = None  # s, start of the current run of gate passes
-
-
-_MIN_RUN_SAMPLES = 6  # fewer points leave the fitted curvature too uncertain to mean anything
-_CHECK_NU = 2.0  # a source's latest normalized innovation must be this far out to be fitted
-_DIFFER_SIGMA = 3.0  # two sources' residuals differ when apart by more than this many σ of their difference
-
-
-@dataclass(slots=True)
-class _Run:
-    """One unbiased source's residuals (reference − IMU-only height) since its innovations last
-    changed sign, with the weights 1/σ² and the latest innovation."""
-
-    sign: float = 0.0
-    t: list[float] = field(default_factory=list)
-    r: list[float] = field(default_factory=list)
-    w: list[float] = field(default_factory=list)
-    y: float = 0.0  # m, latest innovation
-    s: float = 1.0  # m^2, its variance
-
-    def restart(self, sign: float) -> None:
-        self.sign = sign
-        self.t.clear()
-        self.r.clear()
-        self.w.clear()
-
-
-@dataclass(frozen=True, slots=True)
-class _Fit:
-    """Weighted least squares r(τ) = c0 + c1·τ + c2·τ² with τ = t − now: c0 and c1 are the
-    reference's height and speed relative to the IMU-only ones now, a = 2·c2 the unmodelled
-    acceleration."""
-
-    c0: float
-    c1: float
-    a: float
-    a_var: float
-    chi2: float
-    n: int
-
-
-def _fit_run(run: _Run, t_now: float) -> _Fit:
-    tau = np.asarray(run.t) - t_now
-    w = np.asarray(run.w)
-    r = np.asarray(run.r)
-    x = np.stack((np.ones_like(tau), tau, tau * tau), axis=1)
-    cov = np.linalg.inv(x.T @ (x * w[:, None]))
-    c = cov @ (x.T @ (w * r))
-    res = r - x @ c
-    return _Fit(c.item(0), c.item(1), 2.0 * c.item(2), 4.0 * cov[2, 2], float(w @ (res * res)), len(r))
-
-
-class _AccelCheck:
-    """Detects a vertical accelerometer error from the unbiased references (module docstring)."""
-
-    def __init__(self, cfg: EkfConfig) -> None:
-        self._cfg = cfg
-        self._runs = {s: _Run() for s in sorted(UNBIASED_SOURCES)}  # sorted: an order fixed in any process
-        self._last_t: dict[str, float] = {}
-        self.ready: set[str] = set()  # sources whose run is long and far out enough to be fitted (`detect`)
-        self.imu = np.zeros(3)  # [zs, vs, a]: IMU-only height, speed and held acceleration (`_step`)
-
-    def reset(self, z0: float) -> None:
-        for run in self._runs.values():
-            run.restart(0.0)
-        self._last_t.clear()
-        self.ready.clear()
-        self.imu[:] = (z0, 0.0, 0.0)
-
-    def reanchored(self, dz: float, dv: float, t_s: float) -> None:
-        """Shift the stored residuals after `_step` moved the IMU-only height by dz, dv at t_s.
-
-        Re-anchoring adds δz + δv·(t − t_s) to the IMU-only height at every t (both follow the same
-        acceleration), a straight line, so the stored residuals are shifted by it and the fitted
-        curvature does not change.
-        """
-        for run in self._runs.values():
-            run.r[:] = [r - dz - dv * (t - t_s) for t, r in zip(run.t, run.r, strict=True)]
-
-    def note(self, sample: HeightSample, y: float, s: float, t_s: float) -> None:
-        """Record an unbiased sample with its innovation y (variance s) against the filter."""
-        run = self._runs[sample.source]
-        sign = 1.0 if y >= 0.0 else -1.0
-        if sign != run.sign:
-            run.restart(sign)
-        run.t.append(t_s)
-        run.r.append(sample.z_m - self.imu.item(0))
-        run.w.append(1.0 / sample.sigma_m**2)
-        while run.t[0] < t_s - self._cfg.accel_check_window_s:
-            del run.t[0], run.r[0], run.w[0]
-        run.y, run.s = y, s
-        self._last_t[sample.source] = t_s
-        if (
-            len(run.t) >= _MIN_RUN_SAMPLES
-            and t_s - run.t[0] >= self._cfg.accel_check_min_s
-            and y * y >= _CHECK_NU**2 * s
-        ):
-            self.ready.add(sample.source)
-        else:
-            self.ready.discard(sample.source)
-
-    def detect(self, t_s: float) -> tuple[list[str], _Fit] | None:
-        """The sources whose residuals share one significant curvature, and the best fit; or None.
-
-        Every candidate's run must be well fitted by the quadratic (chi-square test) and bend the way
-        its innovations point; the candidates' accelerations must agree (chi-square test about their
-        weighted mean); and any other fresh unbiased source must show the same drift, else the IMU is
-        not the common factor.
-        """
-        if not self.ready:
-            return None
-        cfg = self._cfg
-        fresh = [s for s, t in self._last_t.items() if t_s - t <= cfg.reference.source_timeout_s]
-        cands = [s for s in fresh if s in self.ready]
-        if not cands:
-            return None
-        fits = {}
-        for src in cands:
-            fit = _fit_run(self._runs[src], t_s)
-            if fit.chi2 > chi2_quantile(fit.n - 3, Z_999) or fit.a * self._runs[src].sign <= 0.0:
-                return None
-            fits[src] = fit
-        wsum = sum(1.0 / f.a_var for f in fits.values())
-        a = sum(f.a / f.a_var for f in fits.values()) / wsum
-        if len(fits) > 1 and sum((f.a - a) ** 2 / f.a_var for f in fits.values()) > chi2_quantile(len(fits) - 1, Z_999):
-            return None
-        if abs(a) < cfg.accel_check_min_mps2 or a * a < cfg.accel_check_sigma**2 / wsum:
-            return None
-        best = min(cands, key=lambda src: fits[src].a_var)
-        drift, drift_s = self._runs[best].y, self._runs[best].s
-        for src in fresh:
-            other = self._runs[src]
-            if src not in fits and (other.y - drift) ** 2 > _DIFFER_SIGMA**2 * (other.s + drift_s):
-                return None
-        for run in self._runs.values():
-            run.restart(0.0)
-        self.ready.clear()
-        return cands, fits[best]
 
 
 class AltitudeEkf:
@@ -609,7 +168,7 @@ class AltitudeEkf:
     def __init__(self, params: EkfConfig | Mapping | None = None, **kwargs: object) -> None:
         """`params`: the settings (or a mapping of them; None: defaults), as for any plug-in (docs/plugins.md)."""
         self.config = cfg = settings(EkfConfig, params, "AltitudeEkf")
-        self._kf = _altitude_filter()()
+        self._kf = altitude_filter()()
         self._ref = ReferenceSelector(cfg.reference)
         self._r_accel = cfg.accel_noise_mps2**2
         self._r_accel_bad = cfg.bad_accel_noise_mps2**2
@@ -618,7 +177,7 @@ class AltitudeEkf:
         self._timeout = cfg.reference.source_timeout_s
         self._q_dt = -1.0
         self._q: dict[tuple[bool, bool], np.ndarray] = {}
-        self._check = _AccelCheck(cfg)
+        self._check = AccelCheck(cfg)
         self._index = {name: float(i) for i, name in enumerate(self.sensor_names)}
         self.fdi = HeightFdi(cfg.fdi, SOURCE_PRIORITY, self._timeout, cfg.baro_bias_rw)
         self.reset(0.0)
@@ -779,7 +338,7 @@ class AltitudeEkf:
         missing = not has_accel and predict
         if missing != self._accel_missing:
             self._accel_missing, self._health_now = missing, None
-        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = _step(
+        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = ekf_step(
             kf.x,
             kf.P,
             kf.F,
@@ -891,7 +450,7 @@ class AltitudeEkf:
         for other, tr in con.tracks.items():
             if other in sources or fdi.isolated(other) or t_s - tr.t > self._timeout or not fdi.vouches(other):
                 continue
-            if all(con.differ(src, other, _DIFFER_SIGMA**2) for src in sources if src in con.tracks):
+            if all(con.differ(src, other, DIFFER_SIGMA**2) for src in sources if src in con.tracks):
                 return True
         return False
 
@@ -942,11 +501,11 @@ class AltitudeEkf:
             self._grow_for(sample, t_s, r, h)
         if h is not None:
             p = kf.P
-            y, s, passed, uy, us, *latest = _fuse_delayed(
+            y, s, passed, uy, us, *latest = fuse_delayed(
                 kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, sample.z_m, r, self._gate2, clip, fuse
             )
         else:
-            y, s, passed, uy, us, *latest = _fuse_height(
+            y, s, passed, uy, us, *latest = fuse_height(
                 kf.x, kf.P, kf.K, kf.work, src == "baro", sample.z_m, r, self._gate2, clip, fuse
             )
         nis = y * y / s
@@ -971,7 +530,7 @@ class AltitudeEkf:
             p = kf.P.copy()
             p[Z, Z] += max(y * y / cfg.trust_sigma**2 - s, 0.0)
             kf.P = p
-            kf.update_scalar(sample.z_m, _H_HEIGHT if h is None else h, r)
+            kf.update_scalar(sample.z_m, H_HEIGHT if h is None else h, r)
             uy, us, passed = kf.y, kf.S, True
             x, p = kf.x, kf.P
             latest = [x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))]
@@ -999,7 +558,7 @@ class AltitudeEkf:
             st.healthy, self._health_now = False, None
         others = max((t for o, t in self._last_fused.items() if o != src), default=-math.inf)
         if not isolated and failing >= cfg.reset_after_s and others < t_s - cfg.reset_after_s:
-            self._reset_height_to(sample, (_H_BARO if src == "baro" else _H_HEIGHT) if h is None else h, r)
+            self._reset_height_to(sample, (H_BARO if src == "baro" else H_HEIGHT) if h is None else h, r)
             st.healthy, st.fail_since, st.pass_since = True, None, t_s
             self._health_now = None
             self._fused(src, t_s)
@@ -1054,7 +613,7 @@ class AltitudeEkf:
         if src == self._active:
             self._new_ref = False
         if h is None:
-            h = _H_BARO if src == "baro" else _H_HEIGHT
+            h = H_BARO if src == "baro" else H_HEIGHT
         y = sample.z_m - (h @ kf.x).item()
         s = (h @ kf.P @ h.T).item() + r
         k2 = self.config.trust_sigma**2
