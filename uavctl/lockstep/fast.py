@@ -50,6 +50,31 @@ PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the v
 _KINDS = {PidAttitude: PID, AdrcAttitude: ADRC, LinearAdrcAttitude: LADRC}
 _NO_TICK = np.iinfo(np.int64).max  # "never" for the tick arrays (math.inf in the Python objects)
 
+# The slots of a flight's row in FastPath.ticks (physics ticks; _NO_TICK: never)
+T_IMU = 0  # the next IMU sample
+T_SLOW, T_GUIDE, T_DIST = 1, 2, 3  # the slower sensors', guidance's and the disturbances' next tick
+T_ITF_LO, T_ITF_HI = 4, 5  # the IMU's interference window [lo, hi)
+N_TICKS = 6
+# ... in FastPath.ints
+I_ROW = 0  # the IMU's output row j
+I_BLOCKED = 1  # 1: visited in Python only (no kernel controller, or a frozen accelerometer)
+I_KIND = 2  # PID, ADRC, LADRC or 0
+I_REPEATS, I_FREEZE_N = 3, 4  # the accelerometer's repeats so far, and how many freeze it
+I_HAS_LAST = 5  # a last accelerometer reading exists (last_acc[i])
+I_FROZE = 6  # the accelerometer froze at a fast tick (the EKF is told at the sync)
+I_PENDING = 7  # fast ticks since the last export (rows of pend[i])
+I_PERIOD, I_SD_ADDR = 8, 9  # the IMU's period in ticks; the accelerometer's address in sensordata
+I_EST_N = 10  # samples in the estimator sums
+I_ROW_EXPORTED = 11  # j at the last export
+I_ALIGNED = 12  # the AHRS has aligned
+I_CONTROLLED = 13  # attitude control ran since the last export
+N_INTS = 14
+# ... and in FastPath.floats
+F_COLLECTIVE = 0  # N, the height controller's collective
+F_SUM_UP, F_SUM_X, F_SUM_Y = 1, 2, 3  # the estimator sums of the world accelerations
+F_EST_T = 4  # s, the AHRS estimate's time
+N_FLOATS = 5
+
 
 def noise_row(c: int) -> int:
     """The row of IMU sample c (0-based) in its noise block (uavctl.noise: blocks of 16, 32, ..., BLOCK)."""
@@ -77,79 +102,76 @@ def fast_tick(
     `left` (their count is returned), to be visited in Python. Not `flying` (the hold phase): sensing and
     the AHRS only, as `Flight.visit` (no disturbances, no control), and the AHRS may still be aligning.
 
-    ticks[i]: next IMU sample, slow sensors' next tick, guidance's, disturbances', IMU interference window
-    [lo, hi); ints[i]: IMU output row j, blocked (1: Python only), kind, accel repeats, freeze count, has a
-    last accel, froze now, pending (fast ticks since the last export), IMU period, sensordata address,
-    estimator count, j at the last export, AHRS aligned, attitude control ran since the last export;
-    floats[i]: collective, estimator sums up, x, y, the estimate's time. The IMU readings go to
-    pend[i, pending] (copied into the IMU's own block at the sync).
+    ticks[i], ints[i] and floats[i] hold flight i's slots T_*, I_* and F_* (named at the top of the
+    module). The IMU readings go to pend[i, pending] (copied into the IMU's own block at the sync).
     """
     n_left = 0
     cap = pend.shape[1]
     for i in ids:
         tk = ticks[i]
         it = ints[i]
-        m = it[7]
+        m = it[I_PENDING]
         # (an aligning AHRS's last alignment sample goes to Python: Ahrs._alignment finishes it there)
-        if (it[1] != 0 or k < tk[0] or k >= tk[1] or k >= tk[2] or (flying and k >= tk[3]) or (tk[4] <= k < tk[5])
-                or it[0] > _IMU_ROWS or m >= cap
-                or (it[12] == 0 and ahrs[i, _S_ALIGN + 3] + 1.0 >= ahrs[i, _S_ALIGN_N])):
+        if (it[I_BLOCKED] != 0 or k < tk[T_IMU] or k >= tk[T_SLOW] or k >= tk[T_GUIDE]
+                or (flying and k >= tk[T_DIST]) or (tk[T_ITF_LO] <= k < tk[T_ITF_HI])
+                or it[I_ROW] > _IMU_ROWS or m >= cap
+                or (it[I_ALIGNED] == 0 and ahrs[i, _S_ALIGN + 3] + 1.0 >= ahrs[i, _S_ALIGN_N])):
             left[n_left] = i
             n_left += 1
             continue
         # sensing: the IMU's clean reading (sensors._Imu._clean), in row m of the pending readings
         out = pend[i]
-        a = it[9]
+        a = it[I_SD_ADDR]
         _imu_clean(noise[i], row, lsb[i], out, m, sd[i, a : a + 6])
-        it[0] += 1
-        tk[0] = k + it[8]
+        it[I_ROW] += 1
+        tk[T_IMU] = k + it[I_PERIOD]
         # navigation: the accelerometer-freeze check (attitude.AccelFreeze), the AHRS, the estimator sums
         a0, a1, a2 = out[m, 0], out[m, 1], out[m, 2]
         la = last_acc[i]
-        if it[5] != 0 and a0 == la[0] and a1 == la[1] and a2 == la[2]:
-            it[3] += 1
+        if it[I_HAS_LAST] != 0 and a0 == la[0] and a1 == la[1] and a2 == la[2]:
+            it[I_REPEATS] += 1
         else:
-            it[3] = 0
+            it[I_REPEATS] = 0
         la[0], la[1], la[2] = a0, a1, a2
-        it[5] = 1
-        frozen = it[3] + 1 >= it[4]
+        it[I_HAS_LAST] = 1
+        frozen = it[I_REPEATS] + 1 >= it[I_FREEZE_N]
         s = ahrs[i]
         s[_S_ACC_OK] = 0.0 if frozen else 1.0
         o = est[i]
-        if it[12] != 0:
+        if it[I_ALIGNED] != 0:
             up = _mahony_step(s, o, t, out[m, 0:3], out[m, 3:6])
         else:  # Ahrs._alignment before its last sample: the level estimate
             _align_step(s, o, t, out[m, 0:3], out[m, 3:6])
             up = o[_O_ACC_W + 2]
         fl = floats[i]
-        fl[4] = t
+        fl[F_EST_T] = t
         if frozen:
-            it[6] = 1
-            it[1] = 1  # frozen: Python from the next tick on (the EKF is told at the sync)
+            it[I_FROZE] = 1
+            it[I_BLOCKED] = 1  # frozen: Python from the next tick on (the EKF is told at the sync)
         else:
-            fl[1] += up
-            fl[2] += o[_O_ACC_W]
-            fl[3] += o[_O_ACC_W + 1]
-            it[10] += 1
-        it[7] = m + 1
+            fl[F_SUM_UP] += up
+            fl[F_SUM_X] += o[_O_ACC_W]
+            fl[F_SUM_Y] += o[_O_ACC_W + 1]
+            it[I_EST_N] += 1
+        it[I_PENDING] = m + 1
         if not flying:
             continue
-        it[13] = 1
+        it[I_CONTROLLED] = 1
         # attitude control and the mixer (stages.control.AttitudeControl.step, a new estimate: no IMU gap)
-        kind = it[2]
+        kind = it[I_KIND]
         tq = torque[i]
         euler = o[_O_EULER : _O_EULER + 3]
-        if kind == 1:
+        if kind == PID:
             _cascade(pid_axes[i], pid_rate[i], pid_state[i], sp[i], euler, o[_O_OMEGA : _O_OMEGA + 3], tq)
-            _mix(mix_k[i], t_max[i], fl[0], tq, thrusts[i])
+            _mix(mix_k[i], t_max[i], fl[F_COLLECTIVE], tq, thrusts[i])
         else:
-            if kind == 2:
+            if kind == ADRC:
                 st = adrc_s[i]
                 _adrc_attitude(adrc_p[i], st, sp[i], euler, tq)
             else:
                 st = ladrc_s[i]
                 _ladrc_attitude(ladrc_p[i], st, sp[i], euler, tq)
-            _mix_with_applied(mix_k[i], t_max[i], fl[0], tq, thrusts[i], applied)
+            _mix_with_applied(mix_k[i], t_max[i], fl[F_COLLECTIVE], tq, thrusts[i], applied)
             for r in range(3):
                 st[r, U] = applied[r]
         for r in range(4):
@@ -171,9 +193,9 @@ class FastPath:
         self._quiet = [s.estimator, s.height, s.log]
         self.usable = s.imu == s.attitude and s.imu % s.base == 0
         self.ctrl, self.sd = ctrl, sensordata
-        self.ticks = np.zeros((n, 6), dtype=np.int64)
-        self.ints = np.zeros((n, 14), dtype=np.int64)
-        self.floats = np.zeros((n, 5))
+        self.ticks = np.zeros((n, N_TICKS), dtype=np.int64)
+        self.ints = np.zeros((n, N_INTS), dtype=np.int64)
+        self.floats = np.zeros((n, N_FLOATS))
         self.last_acc = np.zeros((n, 3))
         self.sp, self.torque, self.thrusts = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 4))
         self.est = np.zeros((n, _N_O))
@@ -201,13 +223,13 @@ class FastPath:
         for i, (f, kind) in enumerate(zip(flights, kinds, strict=True)):
             imu = f.sensors._imu
             it = self.ints[i]
-            it[2], it[1] = kind, 0 if kind else 1
+            it[I_KIND], it[I_BLOCKED] = kind, 0 if kind else 1
             if not kind:
                 continue
-            it[4] = f.ahrs.config.accel_freeze_samples
-            it[8] = imu.period
-            it[9] = int(f.plant.model.sensor("accel").adr[0])
-            self.ticks[i, 4:6] = (_tick(imu._itf_lo), _tick(imu._itf_hi))
+            it[I_FREEZE_N] = f.ahrs.config.accel_freeze_samples
+            it[I_PERIOD] = imu.period
+            it[I_SD_ADDR] = int(f.plant.model.sensor("accel").adr[0])
+            self.ticks[i, T_ITF_LO : T_ITF_HI + 1] = (_tick(imu._itf_lo), _tick(imu._itf_hi))
             self.lsb[i] = imu._lsb
             self.mix_k[i] = f.mixer._k
             self.t_max[i] = f.mixer._t_max
@@ -263,28 +285,28 @@ class FastPath:
         """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
         f = self.flights[i]
         it = self.ints[i]
-        if not it[2]:
+        if not it[I_KIND]:
             return
         suite = f.sensors
         imu, nav, bus = suite._imu, f.navigation, f.bus
         tk = self.ticks[i]
-        tk[0] = _tick(imu.next_k)
-        tk[1] = _tick(suite._slow_next_k)
-        tk[2] = _tick(f.next_guide)
-        tk[3] = _tick(f.disturbances.next_k)
-        it[0] = it[11] = imu._j
+        tk[T_IMU] = _tick(imu.next_k)
+        tk[T_SLOW] = _tick(suite._slow_next_k)
+        tk[T_GUIDE] = _tick(f.next_guide)
+        tk[T_DIST] = _tick(f.disturbances.next_k)
+        it[I_ROW] = it[I_ROW_EXPORTED] = imu._j
         fr = nav._freeze
-        it[3] = fr._repeats
+        it[I_REPEATS] = fr._repeats
         last = fr._last
-        it[5] = last is not None
+        it[I_HAS_LAST] = last is not None
         if last is not None:
             self.last_acc[i] = last
-        it[1] = nav._accel_frozen
-        it[12] = f.ahrs._aligned
-        it[7] = 0
-        it[10] = nav._acc_n
+        it[I_BLOCKED] = nav._accel_frozen
+        it[I_ALIGNED] = f.ahrs._aligned
+        it[I_PENDING] = 0
+        it[I_EST_N] = nav._acc_n
         fl = self.floats[i]
-        fl[0], fl[1], fl[2], fl[3] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
+        fl[F_COLLECTIVE], fl[F_SUM_UP], fl[F_SUM_X], fl[F_SUM_Y] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
         self.sp[i] = bus.sp_euler
         total = imu._noise.total
         if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
@@ -294,7 +316,7 @@ class FastPath:
     def sync(self, i: int) -> None:
         """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
         it = self.ints[i]
-        m = int(it[7])
+        m = int(it[I_PENDING])
         if m == 0:
             return
         f = self.flights[i]
@@ -303,28 +325,28 @@ class FastPath:
         advance = imu._noise.advance
         for _ in range(m):
             advance()
-        j0 = int(it[11])
+        j0 = int(it[I_ROW_EXPORTED])
         imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats them)
         imu._j = j0 + m
-        imu._next_sample = imu.next_k = int(self.ticks[i, 0])
+        imu._next_sample = imu.next_k = int(self.ticks[i, T_IMU])
         fr = nav._freeze
-        fr._repeats = int(it[3])
+        fr._repeats = int(it[I_REPEATS])
         fr._last = tuple(self.last_acc[i].tolist())
         fl = self.floats[i]
-        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(1), fl.item(2), fl.item(3)
-        nav._acc_n = int(it[10])
-        if it[6]:  # the accelerometer froze at the last fast tick
-            it[6] = 0
+        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(F_SUM_UP), fl.item(F_SUM_X), fl.item(F_SUM_Y)
+        nav._acc_n = int(it[I_EST_N])
+        if it[I_FROZE]:  # the accelerometer froze at the last fast tick
+            it[I_FROZE] = 0
             nav._accel_frozen = True
             if nav._ekf is not None:
                 nav._ekf.set_accel_stuck(True)
         o = self.est[i].copy()
         f.ahrs._out = o
-        att = bus.att = _message(fl.item(4), o, o.item(_O_ACC_W + 2), "ahrs")
-        if it[13]:  # attitude control ran (not in the hold phase)
-            it[13] = 0
+        att = bus.att = _message(fl.item(F_EST_T), o, o.item(_O_ACC_W + 2), "ahrs")
+        if it[I_CONTROLLED]:  # attitude control ran (not in the hold phase)
+            it[I_CONTROLLED] = 0
             stage = f.attitude
             stage._att, stage._stale = att, 0
             bus.torque = self.torque[i].copy()
             bus.thrusts = self.thrusts[i].copy()
-        it[7] = 0
+        it[I_PENDING] = 0
