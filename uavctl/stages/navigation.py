@@ -17,13 +17,12 @@ from uavctl.estimation.attitude import AccelFreeze, Ahrs, TruthAttitude
 from uavctl.estimation.horizontal import HorizontalEstimator
 from uavctl.flightlog import COL, HEIGHT_PREFIX, HEIGHT_SOURCES, Columns
 from uavctl.gnss.receiver import FIX_NAMES
-from uavctl.messages import AltitudeEstimate, GnssSample, HeightSample, Measurements
+from uavctl.messages import FIX_CODES, AltitudeEstimate, GnssSample, HeightSample, Measurements
 from uavctl.plant import Plant
 from uavctl.stages.bus import Bus
 
 MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
-_FIX_CODE = {"none": 0, "gnss": 1, "rtk_fixed": 2}
 _FIX_STATE = {name: i for i, name in enumerate(FIX_NAMES)}  # GnssStatus.fix_type -> the log's code
 _GNSS_USE = {"none": 0, "fused": 1, "rejected": 2, "spoofed": 3}  # HorizontalEstimate.gnss_use
 
@@ -57,7 +56,7 @@ class HeightObservations:
             if h is not None and not self.gnss_held_out:
                 pending.append(h)
                 self.gnss_z = h.z_m
-                self.fix = _FIX_CODE[meas.gnss.fix]
+                self.fix = FIX_CODES[meas.gnss.fix]
         if meas.range is not None:
             h = self._range_to_height(meas.range, euler_rad)
             pending.append(h)
@@ -105,6 +104,7 @@ class Navigation:
         plant: Plant,
         estimator_hz: int,
         imu_period: int,
+        start_z: float,
     ) -> None:
         self.bus = bus
         self._ahrs = ahrs
@@ -136,7 +136,9 @@ class Navigation:
         self._ekf_states: tuple[int, ...] | None = None
         self._health_row: list[int] = [0] * len(self.health_names)
         bus.att = truth_attitude.estimate(plant.truth()) if ahrs is None else ahrs.initial()
-        bus.alt = AltitudeEstimate(0.0, float(plant.pos_w[2]), 0.0, 0.0, 0.0, 0.0, "none")
+        # until the first estimator step (at tick 0): the start height, as the estimators were reset to
+        bus.alt = AltitudeEstimate(t_s=0.0, z_m=start_z, vz_mps=0.0, az_mps2=0.0, z_std_m=0.0, vz_std_mps=0.0,
+                                   source="none")
         bus.hor = horizontal.estimate()
 
     def set_columns(self, columns: Columns) -> None:
