@@ -1,7 +1,9 @@
 """Scenario files: YAML (safe_load only) -> a frozen, validated `Scenario`.
 
-Unknown keys, wrong types, out-of-range values and rates that do not divide the physics rate are
-errors that name the file, the key path (`interference[2].start_s`), the bad value and what is allowed.
+Unknown keys, wrong types, out-of-range values, rates that do not divide the physics rate, times the loop
+counts in ticks that are not whole ticks, and set-ups no flight can have (a start in the ground, a hold as
+long as the flight) are errors that name the file, the key path (`interference[2].start_s`), the bad value
+and what is allowed.
 """
 
 from __future__ import annotations
@@ -62,11 +64,12 @@ class VehicleConfig(Strict):
     """Which airframe, and where it starts.
 
     model: MJCF scene file, absolute or relative to the package's models/ folder.
-    start_pos_m: world position of the body origin at t = 0, m, each in [-1e5, 1e5] (z ignored when
-      start_on_ground).
+    start_pos_m: world position of the body origin at t = 0, m, each in [-1e5, 1e5]; z at least the
+      model's rest height on the ground (0.112 m for scene.xml), ignored when start_on_ground.
     start_on_ground: rest on the legs with the motors off (take-off scenarios).
     hold_s: the vehicle is held still at its start pose for this long, s, [0, 60], while the estimators
-      align (a real vehicle stands still while its EKF aligns); at least `estimator.ekf.align_s`.
+      align (a real vehicle stands still while its EKF aligns); at least `estimator.ekf.align_s`, and
+      shorter than `duration_s` by at least one period of the slowest rate.
     start_yaw_deg: initial heading, deg, [-180, 180].
     crash_tilt_deg: tilt beyond which the flight counts as crashed, deg, (10, 180].
     crash_impact_speed_mps: ground contact faster than this is a crash, m/s, > 0.
