@@ -552,3 +552,37 @@ def test_a_full_disk_fails_runs_not_the_batch(tmp_path, two_scenarios, monkeypat
         full["on"] = False
         with pytest.raises(batch.WriteError, match=r"cannot write the batch summary \(No space left on device\)"):
             batch.run_batch(runs, tmp_path / "out2", ex, run_fn=fill_disk_then_run, progress=Recorder(out))
+
+
+ZERO_PLUGIN = '''
+import numpy as np
+
+class Zero:
+    def __init__(self, **kwargs):
+        pass
+    def update(self, setpoint_rad, att):
+        return np.zeros(3)
+    def reset(self):
+        pass
+'''
+
+
+@pytest.mark.slow  # a spawned worker starts from scratch (imports, numba kernels): about 20 s
+def test_workers_in_another_folder_import_plugins_from_the_drivers_directory(tmp_path, monkeypatch):
+    """A module:Class plug-in beside the user (the driver's current directory, not on sys.path) flies in a
+    spawned worker that runs in another folder, as a Dask worker may: the run carries the driver's folder."""
+    import multiprocessing
+
+    (tmp_path / "zeroplug.py").write_text(ZERO_PLUGIN)
+    scn = write_scenario(tmp_path / "a.yaml", "alpha")
+    monkeypatch.chdir(tmp_path)
+    runs = [dataclasses.replace(r, controller="zeroplug:Zero", recording=False)
+            for r in batch.plan_runs([scn], seeds=1)]
+    assert runs[0].plugin_dir == str(tmp_path)
+    out = tmp_path / "out"
+    spawn = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(1, mp_context=spawn, initializer=os.chdir, initargs=("/",)) as ex:
+        result = batch.run_batch(runs, out, ex, progress=Recorder(out))
+    [row] = result.rows
+    assert row["status"] == "done", row["error"]
+    assert json.loads((out / row["run_id"] / "result.json").read_text())["controller"] == "zeroplug:Zero"

@@ -47,7 +47,7 @@ from pydantic import AfterValidator, Field, ValidationError
 from uavctl.atomic import WriteError, atomic_path, ensure_output_dir, write_json, write_text
 from uavctl.config import Strict
 from uavctl.lockstep.plan import plan_groups
-from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
+from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH, plugins_from
 from uavctl.runner import ERROR_FILE, run_to_dir
 from uavctl.safe_yaml import InputError, read_yaml
 from uavctl.scenario import Scenario, ScenarioError, load_scenario
@@ -192,6 +192,7 @@ class RunSpec:
     params: dict[str, Any] = field(default_factory=dict)  # the overrides that vary across the sweep
     recording: bool = True
     timeout_s: float | None = None
+    plugin_dir: str = field(default_factory=os.getcwd)  # where the workers import module:Class plug-ins from
 
 
 def params_hash(params: dict[str, Any]) -> str:
@@ -346,7 +347,7 @@ def execute_run(run: RunSpec, out_root: str, run_fn: RunFn) -> dict[str, Any]:
     status, error, tb, result = "done", "", "", None
     try:
         try:
-            with _deadline(run.timeout_s):
+            with plugins_from(run.plugin_dir), _deadline(run.timeout_s):
                 result = run_fn(
                     run.scenario, Path(out_root) / run.run_id, run.controller, run.estimator, run.seed,
                     recording=run.recording, scenario_file=run.scenario_file,
@@ -388,7 +389,7 @@ def execute_group(runs: Sequence[RunSpec], out_root: str, nthread: int = 1) -> l
     specs = [FlightSpec(r.scenario, r.controller, r.estimator, r.seed) for r in runs]
     try:
         try:
-            with _deadline(timeout):
+            with plugins_from(runs[0].plugin_dir), _deadline(timeout):
                 fly_lockstep(specs, done, group_size=len(runs), nthread=nthread)
         except RunTimeout:
             for i in range(len(runs)):

@@ -11,12 +11,13 @@ name, a short name published by an installed package under the registry's entry-
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import os
 import re
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from importlib import metadata
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -135,19 +136,36 @@ def _qualname(obj: Any) -> str:
     return f"{getattr(obj, '__module__', '?')}.{getattr(obj, '__qualname__', repr(obj))}"
 
 
-def _import_module(module_name: str) -> Any:
-    """Import a plug-in's module, the current directory searched first, as `python -m uavctl.cli` does.
+_plugin_dir: str | None = None  # within plugins_from: a batch driver's current directory
 
-    The `uavctl` console script's sys.path starts with its own bin folder, not the current directory, so
-    `examples.lqr_controller` would import with `python -m` and not with `uavctl`. The directory is the
-    process's own: a batch's pool workers have the driver's (forked, or set by multiprocessing's spawn),
-    and so does a Dask cluster started from the same folder; remote Dask workers need the module installed.
+
+@contextlib.contextmanager
+def plugins_from(directory: str | None) -> Iterator[None]:
+    """Within the block, import module:Class plug-ins from `directory` instead of the current directory.
+
+    A batch worker flies its run within the driver's directory, so that it imports the module the driver
+    checked even where it runs in another folder (a Dask worker, on a filesystem it shares with the driver).
+    """
+    global _plugin_dir
+    before, _plugin_dir = _plugin_dir, directory
+    try:
+        yield
+    finally:
+        _plugin_dir = before
+
+
+def _import_module(module_name: str) -> Any:
+    """Import a plug-in's module, the plug-in directory searched first, as `python -m uavctl.cli` does.
+
+    The plug-in directory is the current one (or the batch driver's, plugins_from). The `uavctl`
+    console script's sys.path starts with its own bin folder, not the current directory, so
+    `examples.lqr_controller` would import with `python -m` and not with `uavctl` without this.
     Built-ins (uavctl.*) are imported as they are.
     """
     if module_name.split(".")[0] != "uavctl":
-        cwd = os.getcwd()
-        if not any(os.path.abspath(p or os.curdir) == cwd for p in sys.path):
-            sys.path.insert(0, cwd)
+        where = os.path.abspath(_plugin_dir or os.curdir)
+        if not any(os.path.abspath(p or os.curdir) == where for p in sys.path):
+            sys.path.insert(0, where)
             importlib.invalidate_caches()
     return importlib.import_module(module_name)
 
