@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavctl.atomic import atomic_path, write_text
+from uavctl.atomic import WriteError, atomic_path, write_text
 from uavctl.estimation import Ahrs, AhrsConfig, ComplementaryConfig, EkfConfig, make_altitude_estimator
 from uavctl.estimation.altitude_ekf import B3, AltitudeEkf
 from uavctl.estimation.heights import BARO_SIGMA_M, from_baro
@@ -402,11 +402,14 @@ def run_replay(log_path: Path | str, out_dir: Path | None = None) -> ReplayResul
     )
     if out_dir is None:
         return result
-    out_dir.mkdir(parents=True, exist_ok=True)
     json_path, rrd_path, png_path = out_dir / "replay.json", out_dir / "replay.rrd", out_dir / "replay.png"
-    _write_json(result, json_path)
-    _write_rrd(result, rrd_path, t0, t_from)
-    _write_png(result, png_path, t0, t_from)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        _write_json(result, json_path)
+        _write_rrd(result, rrd_path, t0, t_from)
+        _write_png(result, png_path, t0, t_from)
+    except OSError as exc:  # a full disk: each file is written atomically, what failed is absent
+        raise WriteError(f"{out_dir}: cannot write the replay's outputs ({exc.strerror or exc})") from exc
     return replace(result, json_path=json_path, rrd_path=rrd_path, png_path=png_path)
 
 
