@@ -10,6 +10,7 @@ import pytest
 
 from uavctl.disturbances import DisturbancesConfig, PushConfig, WindConfig
 from uavctl.flight import Flight, fly
+from uavctl.mujoco_env import MujocoWarning
 from uavctl.scenario import Scenario, scenario_from_dict
 
 SHORT = {
@@ -135,8 +136,9 @@ BLOW_UP = {"pushes": [PushConfig.model_construct(start_s=1.5, duration_s=0.1, fo
 def test_a_physics_blow_up_is_a_diverged_outcome_with_mujocos_warning():
     """MuJoCo answers a huge acceleration with a warning and a reset of the simulation (the vehicle jumps to
     the model's default pose); the flight ends there as diverged, with the warning and the time of the step
-    that blew up, and nothing after it is logged."""
-    log = fly(unchecked(SHORT, **BLOW_UP))
+    that blew up, and nothing after it is logged. MuJoCo's own warning is still a Python warning (once per process)."""
+    with pytest.warns(MujocoWarning, match="QACC at DOF 2"):
+        log = fly(unchecked(SHORT, **BLOW_UP))
     assert log.outcome == "diverged"
     assert log.outcome_cause.startswith("MuJoCo mjWARN_BADQACC: Nan, Inf or huge value in QACC at DOF 2")
     assert "reset" in log.outcome_cause
@@ -145,6 +147,7 @@ def test_a_physics_blow_up_is_a_diverged_outcome_with_mujocos_warning():
     assert np.abs(log.true_pos_w[:, 2] - 3.0).max() < 0.1  # no row of the reset state (z = 1 m)
 
 
+@pytest.mark.filterwarnings("ignore::uavctl.mujoco_env.MujocoWarning")
 def test_a_wind_the_physics_cannot_take_diverges_when_the_hold_lets_go():
     """Before the fix the true state stayed frozen at the reset pose while the EKF ran off: outcome ok."""
     log = fly(unchecked(SHORT, wind=WindConfig.model_construct(mean_mps=(1e6, 0.0, 0.0))))
@@ -152,6 +155,7 @@ def test_a_wind_the_physics_cannot_take_diverges_when_the_hold_lets_go():
     assert "mjWARN_BADQACC" in log.outcome_cause and "DOF 0" in log.outcome_cause
 
 
+@pytest.mark.filterwarnings("ignore::uavctl.mujoco_env.MujocoWarning")
 def test_a_blow_up_ends_the_flight_whatever_the_advance_steps():
     whole = fly(unchecked(SHORT, **BLOW_UP))
     flight = Flight(unchecked(SHORT, **BLOW_UP), None, None, None)

@@ -253,6 +253,7 @@ def test_the_readme_lockstep_block_is_the_recorded_measurement():
     assert docblock.read(lockstep_doc.README.read_text(), lockstep_doc.BLOCK) == lockstep_doc.render(doc, wall)
 
 
+@pytest.mark.filterwarnings("ignore::uavctl.mujoco_env.MujocoWarning")
 def test_a_physics_blow_up_in_one_row_is_its_outcome_as_flown_alone():
     """MuJoCo resets a batch row whose physics blows up (a push past the schema's bounds, set without
     validation); the row's warning counters end that flight as diverged, bit for bit as alone, the others fly on."""
