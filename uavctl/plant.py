@@ -402,7 +402,11 @@ class Plant:
             info, number = self._warning(w)
             if number:
                 text = mujoco.mju_warningText(w, info)
-                return f"MuJoCo {mujoco.mjtWarning(w).name}: {text} MuJoCo reset the simulation."
+                if self.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_AUTORESET:
+                    then = "The model disables autoreset: the state went on from the unstable one."
+                else:
+                    then = "MuJoCo reset the simulation."
+                return f"MuJoCo {mujoco.mjtWarning(w).name}: {text} {then}"
         return None
 
     def _warning(self, w: int) -> tuple[int, int]:
