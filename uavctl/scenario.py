@@ -270,7 +270,7 @@ class Scenario(Strict):
         try:
             floor = model_rest_height(self.vehicle.model)
         except ModelError:  # a missing or broken model file is reported where it is loaded (check, run)
-            floor = 0.0
+            return
         if z < floor:
             raise ValueError(
                 f"vehicle.start_pos_m: z = {z:g} m puts the vehicle's feet in the ground (they are {floor:g} m "
