@@ -586,3 +586,30 @@ def test_workers_in_another_folder_import_plugins_from_the_drivers_directory(tmp
     [row] = result.rows
     assert row["status"] == "done", row["error"]
     assert json.loads((out / row["run_id"] / "result.json").read_text())["controller"] == "zeroplug:Zero"
+
+
+class InterruptedRightAfterSubmit(ThreadPoolExecutor):
+    """A pool where Ctrl-C comes just after the second task is handed over, before the batch notes it."""
+
+    def __init__(self) -> None:
+        super().__init__(1)
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        fut = super().submit(fn, *args, **kwargs)
+        self.submitted += 1
+        if self.submitted == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # Python runs the handler at the next bytecode of the main thread
+        return fut
+
+
+def test_ctrl_c_between_submit_and_in_flight_still_records_the_run(two_scenarios, tmp_path):
+    runs = batch.plan_runs([two_scenarios[0]], seeds=3)
+    out = tmp_path / "out"
+    with InterruptedRightAfterSubmit() as ex:
+        result = batch.run_batch(runs, out, ex, progress=Recorder(out))
+    # the pool has shut down: every task it was handed has run, or was cancelled by the batch
+    assert result.interrupted
+    flown = {str(p.parent) for p in out.rglob("result.json")}
+    assert flown and {r["run_dir"] for r in batch.read_summary(out)} == flown

@@ -747,6 +747,27 @@ def _locked(out: Path) -> Iterator[None]:
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+@contextmanager
+def _ctrl_c_held() -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) until the block is done, then raise it: a Ctrl-C between submitting a task and
+    noting it in flight would leave a run flying that the batch neither waits for nor records (its
+    result.json then has no summary row). Off the main thread (no signal handlers there) the block just runs."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[int] = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if caught and previous is not signal.SIG_IGN:
+        if callable(previous):
+            previous(signal.SIGINT, None)  # Python's default handler raises KeyboardInterrupt
+        else:
+            raise KeyboardInterrupt
+
+
 def _runs_in(in_flight: dict[Future, tuple[list[RunSpec], float]]) -> int:
     """How many runs the tasks in flight hold."""
     return sum(len(task) for task, _ in in_flight.values())
@@ -806,7 +827,8 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                                          "elapsed_s": time.monotonic() - t_submitted})
 
     def record(run: RunSpec, status: dict[str, Any]) -> None:
-        recorded.add(run.run_id)
+        """The run's summary row; marked recorded only once the row is kept (a Ctrl-C in between would leave
+        a run marked but not in the summary; keeping a row twice is harmless, it is keyed by run_id)."""
         row = summary_row(run, status, out / run.run_id, resumed=False)
         if status.get("traceback"):
             try:
@@ -815,6 +837,7 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
             except OSError as exc:  # a full disk: the row still has the error; the batch goes on
                 progress.note(f"{run.run_id}: cannot write {ERROR_FILE} ({exc.strerror or exc})")
         summary.add(row)
+        recorded.add(run.run_id)
         progress.advance(row)
 
     workers = max(1, max_in_flight - 1)  # run_batch's callers give a slot or so more than the workers
@@ -830,15 +853,15 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
                 for run in task:
                     _prepare(out / run.run_id)
                 try:
-                    if len(task) == 1:
-                        fut = executor.submit(execute_run, task[0], str(out), run_fn)
-                    else:
-                        fut = executor.submit(execute_group, task, str(out), lockstep_threads)
+                    with _ctrl_c_held():  # a task submitted is a task in flight: waited for and recorded
+                        if len(task) == 1:
+                            fut = executor.submit(execute_run, task[0], str(out), run_fn)
+                        else:
+                            fut = executor.submit(execute_group, task, str(out), lockstep_threads)
+                        in_flight[fut] = (task, time.monotonic())
                 except Exception as exc:  # a broken pool refuses work: the run fails, the others get a try
                     for run in task:
                         record(run, {"status": "error", "error": f"{type(exc).__name__}: {exc}"})
-                    continue
-                in_flight[fut] = (task, time.monotonic())
             while in_flight:
                 done, _ = wait(in_flight, timeout=1.0, return_when=FIRST_COMPLETED)
                 for fut in done:
