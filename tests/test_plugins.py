@@ -76,7 +76,7 @@ def test_builtins_are_registered_and_every_list_of_names_comes_from_the_registry
     assert log.estimators == ALTITUDE_ESTIMATORS.builtins()
     with pytest.raises(ScenarioError, match=r"controller.attitude: .*unknown attitude controller 'lqr'.*adrc, ladrc"):
         scenario_from_dict({**SHORT, "controller": {"attitude": "lqr"}})
-    with pytest.raises(ScenarioError, match=r"estimator.kind: .*allowed: ekf, complementary, raw, or module:Class"):
+    with pytest.raises(ScenarioError, match=r"estimator.kind: .*allowed: ekf, complementary, raw, truth, or module:Class"):
         scenario_from_dict({**SHORT, "estimator": {"kind": "ukf"}})
 
 

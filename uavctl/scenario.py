@@ -169,7 +169,7 @@ class EstimatorConfig(Strict):
     @classmethod
     def _known_estimator(cls, kind: str) -> str:
         if kind != TRUTH and not ALTITUDE_ESTIMATORS.known(kind):
-            raise ValueError(f"unknown altitude estimator {kind!r}; allowed: {ALTITUDE_ESTIMATORS.allowed()}, truth")
+            raise ValueError(f"unknown altitude estimator {kind!r}; allowed: {ALTITUDE_ESTIMATORS.allowed((TRUTH,))}")
         return kind
 
 
