@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_the_full_campaign_file_covers_every_kind_and_sensor() -> None:
-    from uavctl.batch import plan_runs
+    from uavctl.sweep import plan_runs
 
     runs = plan_runs([ROOT / "scenarios/campaigns/faults.yaml"], seeds=1, recording=False)
     cells = {r.params["description"] for r in runs}

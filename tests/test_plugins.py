@@ -76,7 +76,8 @@ def test_builtins_are_registered_and_every_list_of_names_comes_from_the_registry
     assert log.estimators == ALTITUDE_ESTIMATORS.builtins()
     with pytest.raises(ScenarioError, match=r"controller.attitude: .*unknown attitude controller 'lqr'.*adrc, ladrc"):
         scenario_from_dict({**SHORT, "controller": {"attitude": "lqr"}})
-    with pytest.raises(ScenarioError, match=r"estimator.kind: .*allowed: ekf, complementary, raw, truth, or module:Class"):
+    allowed = r"allowed: ekf, complementary, raw, truth, or module:Class"
+    with pytest.raises(ScenarioError, match=rf"estimator.kind: .*{allowed}"):
         scenario_from_dict({**SHORT, "estimator": {"kind": "ukf"}})
 
 
@@ -222,7 +223,8 @@ def test_the_examples_run(tmp_path):
     assert out.returncode == 0, out.stderr
     for name in ("lqr", "alpha_beta", "pid", "adrc", "ekf", "complementary"):
         assert name in out.stdout
-    from uavctl.batch import check_plugins, plan_runs
+    from uavctl.batch import check_plugins
+    from uavctl.sweep import plan_runs
 
     sys.path.insert(0, str(ROOT))
     try:

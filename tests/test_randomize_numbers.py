@@ -41,7 +41,7 @@ def test_the_rows_are_the_sweeps_runs() -> None:
 @pytest.mark.slow
 def test_two_rows_fly_again_to_the_same_numbers() -> None:
     # the committed rows are today's code's: re-fly a survivor and, if any, a lost flight
-    from uavctl.batch import expand_sweep
+    from uavctl.sweep import expand_sweep
 
     rows = {r["run_id"]: r for r in _data()["rows"]}
     runs = {r.run_id: r for r in expand_sweep(randomize_numbers.SWEEP, recording=False)}

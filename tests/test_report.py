@@ -15,7 +15,7 @@ import pyarrow.parquet as pq
 import pytest
 from PIL import Image
 
-from uavctl import batch, report
+from uavctl import batch, report, sweep
 from uavctl.atomic import write_json
 from uavctl.flightlog import FlightLog, Step, Window
 
@@ -79,7 +79,7 @@ def make_run(root: Path, scenario: str, controller: str, seed: int, *, estimator
              jam: bool = False, ramp: bool = False, pitch: bool = False, npz: bool = True,
              params: dict | None = None, outcome: str = "ok") -> Path:
     """A run directory as runner.run_to_dir writes it (result.json, flight.npz, flight.rrd)."""
-    suffix = f"-{batch.params_hash(params)}" if params else ""
+    suffix = f"-{sweep.params_hash(params)}" if params else ""
     run_dir = root / scenario / f"{controller}-{estimator}-s{seed}{suffix}"
     run_dir.mkdir(parents=True)
     k = (params or {}).get("controller.adrc.k1", 0)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import psutil  # a dependency of dask.distributed
 
-from uavctl import batch
+from uavctl import batch, sweep
 from uavctl.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -44,7 +44,7 @@ def _warm() -> int:
 def make_runs(scenario: Path, duration_s: float, n: int) -> list[batch.RunSpec]:
     scn = load_scenario(scenario, {"duration_s": duration_s})
     c, e = scn.controller.attitude, scn.estimator.kind
-    return [batch.RunSpec(batch.run_id(scn.name, c, e, s, {}), str(scenario), scn, c, e, s, {}, False)
+    return [batch.RunSpec(sweep.run_id(scn.name, c, e, s, {}), str(scenario), scn, c, e, s, {}, False)
             for s in range(n)]
 
 

@@ -58,13 +58,13 @@ def _fly(run: Any) -> dict[str, Any]:
 
 def run_ids() -> list[str]:
     """The run ids the sweep file gives now (no flying)."""
-    from uavctl.batch import expand_sweep
+    from uavctl.sweep import expand_sweep
 
     return [r.run_id for r in expand_sweep(SWEEP, recording=False)]
 
 
 def fly_fleet(workers: int) -> dict[str, Any]:
-    from uavctl.batch import expand_sweep
+    from uavctl.sweep import expand_sweep
 
     runs = expand_sweep(SWEEP, recording=False)
     with ProcessPoolExecutor(workers) as pool:
