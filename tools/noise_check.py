@@ -28,7 +28,8 @@ import numpy as np
 
 from uavctl.config import RatesConfig
 from uavctl.replay import combined_baro
-from uavctl.sensors import SensorsConfig, SensorSuite, isa_pressure_pa
+from uavctl.sensor_config import SensorsConfig
+from uavctl.sensors import SensorSuite, isa_pressure_pa
 
 DEFAULT_LOG = Path(__file__).resolve().parent.parent / "tests" / "data" / "px4_bench_fmuv4pro.ulg"
 G = 9.80665

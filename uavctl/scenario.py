@@ -40,7 +40,7 @@ from uavctl.interference import Delay, InterferenceEvent, whole_ticks
 from uavctl.randomize import RandomizeConfig
 from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
 from uavctl.safe_yaml import InputError, read_yaml
-from uavctl.sensors import SensorsConfig
+from uavctl.sensor_config import SensorsConfig
 
 NonNeg = Annotated[float, Field(ge=0.0)]
 # A world coordinate, m: within 100 km of the origin (a float that large still resolves 1e-11 m; far
