@@ -348,12 +348,12 @@ def test_view_refuses_a_file_that_is_not_a_recording(tmp_path, capsys):
 
 
 def test_view_without_a_display_serves_the_web_viewer_and_sigterm_stops_it(tmp_path, capsys, monkeypatch):
-    from uavctl import recording
+    from uavctl import viewer
 
-    (tmp_path / "flight.rrd").write_bytes(recording.RRD_MAGIC + b"\0" * 16)
+    (tmp_path / "flight.rrd").write_bytes(viewer.RRD_MAGIC + b"\0" * 16)
     pid_file = tmp_path / "viewer.pid"
     # a stand-in viewer that starts a child of its own, as the rerun binary does
-    monkeypatch.setattr(recording, "viewer_command", lambda rrd, web, *ports: [
+    monkeypatch.setattr(viewer, "viewer_command", lambda rrd, web, *ports: [
         "sh", "-c", f"sleep 300 & echo $! > {pid_file}; wait"])
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

@@ -18,9 +18,10 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from uavctl import recording
+from uavctl import recording, viewer
 from uavctl.flightlog import FlightLog, Step, Window
-from uavctl.recording import LiveStream, view, viewer_command, write_recording
+from uavctl.recording import LiveStream, write_recording
+from uavctl.viewer import view, viewer_command
 
 HZ = 100
 
@@ -286,7 +287,7 @@ def free_port() -> int:
 def test_live_stream_to_a_running_grpc_server() -> None:
     # GIVEN a headless Rerun server on localhost (the binary itself, so that its PID is the one killed)
     port = free_port()
-    cmd = [str(recording.rerun_binary()), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
+    cmd = [str(viewer.rerun_binary()), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 20.0
@@ -314,7 +315,7 @@ def test_live_stream_fails_fast_without_a_viewer(monkeypatch: pytest.MonkeyPatch
         LiveStream(log, url=f"rerun+http://127.0.0.1:{free_port()}/proxy")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setattr(recording.sys, "platform", "linux")
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
     with pytest.raises(RuntimeError, match="no display"):
         LiveStream(log, spawn=True)
     assert time.perf_counter() - t0 < 3.0
@@ -339,8 +340,8 @@ def test_view_resolves_the_run_directory_and_falls_back_to_the_web(
         def poll(self) -> int:
             return 0
 
-    monkeypatch.setattr(recording.subprocess, "Popen", FakeViewer)
-    monkeypatch.setattr(recording.sys, "platform", "linux")
+    monkeypatch.setattr(viewer.subprocess, "Popen", FakeViewer)
+    monkeypatch.setattr(viewer.sys, "platform", "linux")
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert view(tmp_path, web=False) == 0
@@ -349,7 +350,7 @@ def test_view_resolves_the_run_directory_and_falls_back_to_the_web(
     assert cmd[cmd.index("--bind") + 1] == "127.0.0.1" and "--web-viewer" in cmd
     monkeypatch.setenv("DISPLAY", ":0")
     view(tmp_path / "flight.rrd", web=False)
-    assert calls[-1] == [str(recording.rerun_binary()), str(tmp_path / "flight.rrd")]
+    assert calls[-1] == [str(viewer.rerun_binary()), str(tmp_path / "flight.rrd")]
 
 
 def test_web_viewer_serves_the_recording_on_localhost(tmp_path: Path) -> None:

@@ -168,7 +168,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    from uavctl.recording import view
+    from uavctl.viewer import view
 
     target = Path(args.target)
     if not target.exists():

@@ -1,4 +1,5 @@
-"""Rerun recordings of a flight: a .rrd file written after the flight, a live stream during it, a viewer.
+"""Rerun recordings of a flight: a .rrd file written after the flight, and a live stream during it (the viewer
+that shows them: uavctl.viewer).
 
 Both paths share `_Recorder`, which sends the rows of a FlightLog with `send_columns` (one call per
 entity, about 200x cheaper than `rr.log` per step), on two timelines: `sim_time` (duration) and `step`
@@ -25,20 +26,13 @@ barometer's outliers) and the 3D camera starts next to the vehicle and follows i
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import itertools
 import math
-import os
 import re
-import signal
-import socket
-import subprocess
-import sys
 import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from urllib.parse import urlparse
 
 import numpy as np
 import rerun as rr
@@ -46,13 +40,13 @@ import rerun.blueprint as rrb
 
 from uavctl.atomic import atomic_path
 from uavctl.flightlog import FlightLog, Window
+from uavctl.viewer import check_reachable, has_display, rerun_binary
 
 APP_ID = "uavctl"
 ARM_M = 0.225  # rotor distance from the centre (docs/design.md section 5), "+" layout: 1 +y, 2 +x, 3 -y, 4 -x
 ROTOR_XY = ((0.0, ARM_M), (ARM_M, 0.0), (0.0, -ARM_M), (-ARM_M, 0.0))
 PATH_SEGMENT_S = 0.1  # the path is sent as strips of this length, so the viewer can draw it growing
 DEFAULT_URL = "rerun+http://127.0.0.1:9876/proxy"
-CONNECT_TIMEOUT_S = 2.0
 
 HEIGHT_MARGIN_M = 0.5  # the height axis spans the true height and the setpoint plus this on each side
 EYE_OFFSET_M = (1.5, -1.5, 1.0)  # the 3D camera starts here relative to the vehicle's first position
@@ -550,35 +544,6 @@ def rrd_file(path: Path, recording_id: str | None = None) -> Iterator[rr.Recordi
         tmp.write_bytes(data)
 
 
-def _has_display() -> bool:
-    if sys.platform != "linux":
-        return True
-    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-
-
-def rerun_binary() -> Path:
-    """The Rerun viewer executable shipped with rerun-sdk (the real binary, not the Python wrapper)."""
-    spec = importlib.util.find_spec("rerun_cli")
-    if spec is None or spec.origin is None:
-        raise FileNotFoundError("the rerun_cli package (part of rerun-sdk) is not installed")
-    exe = Path(spec.origin).parent / ("rerun.exe" if sys.platform == "win32" else "rerun")
-    if not exe.exists():
-        raise FileNotFoundError(f"Rerun viewer executable not found at {exe}")
-    return exe
-
-
-def _check_reachable(url: str) -> None:
-    """Raise ConnectionError at once if nothing listens at `url` (connect_grpc itself would wait ~5 s)."""
-    u = urlparse(url)
-    port = u.port or (443 if u.scheme in ("rerun", "rerun+https") else 80)
-    try:
-        socket.create_connection((u.hostname or "127.0.0.1", port), timeout=CONNECT_TIMEOUT_S).close()
-    except OSError as e:
-        raise ConnectionError(
-            f"no Rerun viewer at {url} ({e}); start one with `rerun` or `rerun --web-viewer --bind 127.0.0.1`"
-        ) from e
-
-
 class LiveStream:
     """Streams a flight to a Rerun viewer while it runs; call `send` with each batch of new rows.
 
@@ -610,10 +575,10 @@ class LiveStream:
             self.rec.save(save_path, default_blueprint=bp)
         elif url is not None or not spawn:
             url = url or DEFAULT_URL
-            _check_reachable(url)
+            check_reachable(url)
             self.rec.connect_grpc(url, default_blueprint=bp)
         else:
-            if not _has_display():
+            if not has_display():
                 raise RuntimeError(
                     "cannot start a Rerun viewer window: no display (DISPLAY and WAYLAND_DISPLAY are unset); "
                     "run `rerun --web-viewer --bind 127.0.0.1` and pass its URL, or view the .rrd afterwards"
@@ -622,7 +587,7 @@ class LiveStream:
             # spawn without connecting, so that a viewer that failed to start is an error, not a stall
             rr.spawn(port=port, connect=False, recording=self.rec, executable_path=str(rerun_binary()))
             try:
-                _check_reachable(url)
+                check_reachable(url)
             except ConnectionError as e:
                 raise RuntimeError(f"the spawned Rerun viewer did not come up on port {port}: {e}") from e
             self.rec.connect_grpc(url, default_blueprint=bp)
@@ -648,80 +613,3 @@ class LiveStream:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def viewer_command(rrd: Path, web: bool, web_port: int = 9090, grpc_port: int = 9876) -> list[str]:
-    """The command that opens `rrd`: the native viewer, or the web viewer served on 127.0.0.1 only."""
-    cmd = [str(rerun_binary())]
-    if web:
-        cmd += [
-            "--web-viewer",
-            "--bind",
-            "127.0.0.1",
-            "--web-viewer-port",
-            str(web_port),
-            "--port",
-            str(grpc_port),
-        ]
-    return [*cmd, str(rrd)]
-
-
-RRD_MAGIC = b"RRF2"  # the first bytes of a Rerun recording file
-
-
-def recording_file(target: Path) -> Path:
-    """The .rrd to open for `target` (a run directory or a file); FileNotFoundError if it is not one."""
-    target = Path(target)
-    rrd = target / "flight.rrd" if target.is_dir() else target
-    if not rrd.is_file():
-        raise FileNotFoundError(f"no Rerun recording at {rrd}")
-    with open(rrd, "rb") as f:
-        head = f.read(len(RRD_MAGIC))
-    if head != RRD_MAGIC:
-        raise FileNotFoundError(f"{rrd}: not a Rerun recording (a .rrd file starts with {RRD_MAGIC.decode()}); "
-                                "give a run directory or its flight.rrd")
-    return rrd
-
-
-def view(target: Path, web: bool = False, web_port: int = 9090, grpc_port: int = 9876) -> int:
-    """Open a run directory's flight.rrd (or a given .rrd) in the Rerun viewer; returns its exit code.
-
-    Without a display (or with `web`) the web viewer is served bound to 127.0.0.1 and the viewer prints
-    the URL to open ("Hosting a web-viewer at http://127.0.0.1:9090 - connect at ..."). Blocks until
-    the viewer exits. Ctrl-C or SIGTERM stops the viewer too: it runs in its own process group, which is
-    terminated (an orphaned viewer would keep its ports, and the next `view --web` would fail).
-    """
-    rrd = recording_file(target)
-    serve = web or not _has_display()
-    if serve:
-        why = "" if web else " (no display found: DISPLAY and WAYLAND_DISPLAY are unset)"
-        print(f"serving the Rerun web viewer{why}: open http://127.0.0.1:{web_port} in a browser; "
-              "Ctrl-C stops it", flush=True)
-    # run the binary itself: killing the `rerun` Python wrapper would leave the viewer running
-    proc = subprocess.Popen(viewer_command(rrd, serve, web_port, grpc_port), start_new_session=True)
-
-    def stop(signum: int, frame: object) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        return proc.wait()
-    except KeyboardInterrupt:
-        _stop_group(proc)
-        return 130
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        if proc.poll() is None:
-            _stop_group(proc)
-
-
-def _stop_group(proc: subprocess.Popen, grace_s: float = 5.0) -> None:
-    """Terminate the viewer's process group, then kill it if it has not exited after `grace_s`."""
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=grace_s)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
-    except ProcessLookupError:
-        pass
