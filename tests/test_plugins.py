@@ -255,3 +255,14 @@ def test_module_class_plugins_import_from_the_current_directory_without_it_on_sy
     out = cli("batch", "sweep.yaml", "--workers", "2", "--no-recording", "--quiet", "--out", "b")
     assert out.returncode == 0, out.stderr
     assert "2/2 runs finished" in out.stdout
+
+
+def test_check_builds_the_plugins_a_scenario_names(tmp_path, capsys):
+    # `uavctl check` refuses what `uavctl run` would refuse before flying: a plug-in that does not import
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({**SHORT, "controller": {"attitude": "nosuchmod.x:Y"}}))
+    good = tmp_path / "good.yaml"
+    good.write_text(yaml.safe_dump({**SHORT, "controller": {"attitude": "examples.lqr_controller:Lqr"}}))
+    assert main(["check", str(bad)]) == 2
+    assert "cannot import module 'nosuchmod.x'" in capsys.readouterr().err
+    assert main(["check", str(good)]) == 0

@@ -163,6 +163,15 @@ def cmd_check(args: argparse.Namespace) -> int:
             print(f"{path}: vehicle.model: {exc}", file=sys.stderr)
             failed += 1
             continue
+        from uavctl.plugins import check_parts
+        from uavctl.registry import PluginError
+
+        try:  # a plug-in the scenario names is built and takes its dry calls, as `run` does before it flies
+            check_parts(scn, scn.controller.attitude, scn.estimator.kind)
+        except PluginError as exc:
+            print(f"{path}: {exc}", file=sys.stderr)
+            failed += 1
+            continue
         print(f"{path}: ok ({scn.name}, {scn.duration_s:g} s, {len(scn.interference)} interference events)")
     return 2 if failed else 0
 
