@@ -13,7 +13,7 @@ import signal
 import subprocess
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -613,3 +613,29 @@ def test_ctrl_c_between_submit_and_in_flight_still_records_the_run(two_scenarios
     assert result.interrupted
     flown = {str(p.parent) for p in out.rglob("result.json")}
     assert flown and {r["run_dir"] for r in batch.read_summary(out)} == flown
+
+
+class CancelsEverySecondTask(ThreadPoolExecutor):
+    """A pool that cancels every second task it is handed before it runs (as a Dask scheduler may)."""
+
+    def __init__(self) -> None:
+        super().__init__(1)
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.submitted += 1
+        if self.submitted % 2 == 0:
+            fut: Future = Future()
+            fut.cancel()
+            fut.set_running_or_notify_cancel()  # as an executor does: the waiters see it done
+            return fut
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_task_the_executor_cancels_is_an_error_row_not_lost(two_scenarios, tmp_path):
+    runs = batch.plan_runs([two_scenarios[0]], seeds=3)
+    out = tmp_path / "out"
+    with CancelsEverySecondTask() as ex:
+        result = batch.run_batch(runs, out, ex, progress=Recorder(out))
+    assert [r["status"] for r in result.rows] == ["done", "error", "done"]
+    assert "CancelledError" in result.rows[1]["error"]

@@ -556,18 +556,18 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
     recorded: set[str] = set()  # runs with a summary row from this batch (a group's may come before its end)
 
     def finish(fut: Future) -> None:
-        """Record the runs of the done task `fut` (none if it was cancelled), then forget the task."""
+        """Record the runs of the done task `fut`, then forget the task. (The tasks a Ctrl-C cancels are
+        dropped where it cancels them; a task cancelled by the executor is an error of its runs.)"""
         task, _ = in_flight[fut]
-        if not fut.cancelled():
-            try:
-                statuses = fut.result()
-                statuses = [statuses] if isinstance(statuses, dict) else statuses
-            except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
-                statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
-                             "traceback": "".join(traceback.format_exception(exc))}] * len(task)
-            for run, status in zip(task, statuses, strict=True):
-                if run.run_id not in recorded:  # finish may be called again after a Ctrl-C in the middle of it
-                    record(run, status)
+        try:
+            statuses = fut.result()
+            statuses = [statuses] if isinstance(statuses, dict) else statuses
+        except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
+            statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
+                         "traceback": "".join(traceback.format_exception(exc))}] * len(task)
+        for run, status in zip(task, statuses, strict=True):
+            if run.run_id not in recorded:  # finish may be called again after a Ctrl-C in the middle of it
+                record(run, status)
         del in_flight[fut]  # last: a Ctrl-C in the middle leaves the task to be finished again
 
     def look_in_groups() -> None:
