@@ -81,8 +81,7 @@ class LockstepGroup:
         if fast is not None:
             for i in active:
                 fast.export(i)
-        ids = self._ids(active)
-        every = np.array(active, dtype=np.int64)
+        ids, every = self._rows(active)
         dt = s.dt_s
         k = 0
         while active:
@@ -110,8 +109,7 @@ class LockstepGroup:
                 active = [i for i in active if not flights[i].done]
                 if not active:
                     break
-                ids = self._ids(active)
-                every = np.array(active, dtype=np.int64)
+                ids, every = self._rows(active)
             step = base if k + base <= end else end - k
             physics.step(ids, step)
             # as the solo loop: a flight whose physics MuJoCo reset ends before any stage sees the reset state
@@ -119,18 +117,19 @@ class LockstepGroup:
                 for i in diverged:
                     flights[i].physics_unstable(k)
                     self._finish(i, k, on_done)
-                active = [i for i in active if i not in diverged]
+                active = [i for i in active if not flights[i].done]
                 if not active:
                     break
-                ids = self._ids(active)
-                every = np.array(active, dtype=np.int64)
+                ids, every = self._rows(active)
             k += step
             if k <= hold:
                 physics.hold(ids, k + base > hold)  # the last hold lets go
 
-    def _ids(self, active: list[int]) -> np.ndarray | None:
-        """The simulations to step: None for all of them (the cheaper call), else their indices."""
-        return None if len(active) == len(self.flights) else np.array(active, dtype=np.int64)
+    def _rows(self, active: list[int]) -> tuple[np.ndarray | None, np.ndarray]:
+        """The simulations to step (None for all of them: the cheaper call) and the flights' indices, of the
+        flights still flying."""
+        every = np.array(active, dtype=np.int64)
+        return (None if len(active) == len(self.flights) else every), every
 
     def _finish(self, i: int, k: int, on_done: DoneFn) -> None:
         """Close flight i, which ended at tick k, and hand it to `on_done`."""
