@@ -70,3 +70,15 @@ def test_simulated_accelerometer_noise_matches_the_log(log, sim):
 def test_barometer_quantization_is_the_ms5611_resolution(log):
     """The log's altitude steps are 1 Pa of pressure (MS5611 output unit 0.01 mbar): the default LSB."""
     assert log.baro_lsb_pa == pytest.approx(SensorsConfig().baro.lsb_pa, rel=0.03)
+
+
+def test_the_readmes_vehicle_paragraph_is_what_the_model_and_the_log_give(log, sim):
+    sys.path.insert(0, str(ROOT / "tools"))  # vehicle_numbers imports noise_check from its own folder
+    import vehicle_numbers
+
+    from uavctl import docblock
+
+    text = vehicle_numbers.README.read_text(encoding="utf-8")
+    assert docblock.read(text, vehicle_numbers.BLOCK) == vehicle_numbers.render(log, sim), (
+        "README.md's vehicle block is stale: run python tools/vehicle_numbers.py --write"
+    )
