@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -47,6 +48,9 @@ from uavctl.scenario import Scenario, attitude_schedule
 from uavctl.sensors import SensorSuite
 from uavctl.stages import AttitudeControl, Bus, Guidance, HeightControl, Logger, Navigation, Schedule
 from uavctl.stages.logger import LiveSink
+
+if TYPE_CHECKING:
+    from uavctl.lockstep.fast import FastPath
 
 RUNAWAY_DISTANCE_M = 1000.0  # farther than this from the start: diverged
 RUNAWAY_SPEED_MPS = 100.0
@@ -137,6 +141,8 @@ class Flight:
         self.k = 0  # the next physics tick to fly
         self.next_guide = 0  # the next tick at which guidance has work (a lockstep group reads it)
         self.done = False
+        self._fast: FastPath | None = None  # the solo loop's kernel for the IMU-rate ticks (_fast_path)
+        self._fast_built = False
 
     # --- stepping --------------------------------------------------------------------------------
     def begin(self, live: Callable[[FlightLog], LiveSink] | None = None) -> FlightLog:
@@ -223,14 +229,24 @@ class Flight:
         if self.done:
             return False
         s, plant, visit = self.schedule, self.plant, self.visit
-        base, end, hold = s.base, s.n_ticks, s.hold_ticks
+        base, end, hold, dt = s.base, s.n_ticks, s.hold_ticks, s.dt_s
         k = self.k
         stop = end + 1 if n_ticks is None else min(k + n_ticks, end + 1)
         step_physics, hold_still, unstable = plant.step, plant.hold, plant.unstable
+        fast = self._fast_path()
+        if fast is not None:
+            fast.export(0)  # what changed between the calls (a held setpoint or collective)
+            only = np.zeros(1, dtype=np.int64)
         try:
             while k < stop:
-                if visit(k):
-                    break
+                if fast is None:
+                    if visit(k):
+                        break
+                elif (row := fast.candidate(k, end)) < 0 or len(fast.tick(k, k * dt, row, k >= hold, only)):
+                    fast.sync(0)  # the kernel's ticks since the last visit, into the stages' objects
+                    if visit(k):
+                        break
+                    fast.export(0)
                 step = base if k + base <= end else end - k
                 step_physics(step)
                 if unstable():  # MuJoCo reset the physics in these steps: nothing may fly on from its state
@@ -241,8 +257,22 @@ class Flight:
                     hold_still(k + base > hold)  # the last hold lets go
         except PluginError as exc:
             self.plugin_failed(exc, k)
+        if fast is not None:
+            fast.sync(0)  # the stages' objects are current between the calls
         self.k = k
         return not self.done
+
+    def _fast_path(self) -> FastPath | None:
+        """The kernel for the IMU-rate ticks where nothing else is due (uavctl.lockstep.fast, a group of this
+        one flight), built at the first `advance`; None where this flight is always visited in Python."""
+        if not self._fast_built:
+            from uavctl.lockstep.fast import FastPath  # (it imports this module)
+
+            self._fast_built = True
+            d = self.plant.data
+            fast = FastPath([self], d.ctrl[None, :], d.sensordata[None, :])
+            self._fast = fast if fast.flies(0) else None
+        return self._fast
 
     def physics_unstable(self, k: int) -> None:
         """MuJoCo found the physics unstable in the steps after tick k and reset it: the flight has diverged at
@@ -332,6 +362,7 @@ class Flight:
     # --- between steps ---------------------------------------------------------------------------
     def set_attitude_controller(self, controller: AttitudeController) -> None:
         """Fly this attitude controller from the next attitude tick on (after begin())."""
+        self._fast, self._fast_built = None, True  # the kernel holds the old controller's state: Python from now on
         self.attitude_ctrl = controller
         self.attitude.set_controller(controller)
 

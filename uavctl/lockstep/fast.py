@@ -44,7 +44,7 @@ from uavctl.estimation.attitude import (
 from uavctl.flight import Flight
 from uavctl.jit import kernel
 from uavctl.noise import BLOCK
-from uavctl.sensors import _IMU_ROWS, _imu_clean
+from uavctl.sensors import _IMU_ROWS, SensorSuite, _imu_clean
 
 PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the vehicle is always visited in Python)
 _KINDS = {PidAttitude: PID, AdrcAttitude: ADRC, LinearAdrcAttitude: LADRC}
@@ -221,11 +221,11 @@ class FastPath:
         self.ahrs = np.zeros((n, _N_S))
         self.mix_k = np.zeros((n, *flights[0].mixer._k.shape))
         for i, (f, kind) in enumerate(zip(flights, kinds, strict=True)):
-            imu = f.sensors._imu
             it = self.ints[i]
             it[I_KIND], it[I_BLOCKED] = kind, 0 if kind else 1
             if not kind:
                 continue
+            imu = f.sensors._imu
             it[I_FREEZE_N] = f.ahrs.config.accel_freeze_samples
             it[I_PERIOD] = imu.period
             it[I_SD_ADDR] = int(f.plant.model.sensor("accel").adr[0])
@@ -252,6 +252,8 @@ class FastPath:
         """The controller's kernel code, or 0 where this flight is always visited in Python."""
         if f.log is None:  # not begun (its begin() failed)
             return 0
+        if type(f.sensors) is not SensorSuite:  # a wrapper (the gym's sample tap) sees every poll
+            return 0
         imu, nav = f.sensors._imu, f.navigation
         if f.ahrs is None or type(f.ahrs) is not Ahrs or nav._ahrs is not f.ahrs:
             return 0
@@ -260,6 +262,10 @@ class FastPath:
         if type(f.attitude.controller) is not type(f.attitude_ctrl):
             return 0
         return _KINDS.get(type(f.attitude_ctrl), 0)
+
+    def flies(self, i: int) -> bool:
+        """Whether the kernel may take some of flight i's ticks (else it is always visited in Python)."""
+        return self.usable and bool(self.ints[i, I_KIND])
 
     def candidate(self, k: int, end: int) -> int:
         """The IMU noise row of tick k if the kernel may take it (else -1): an IMU-rate tick with no 100 Hz
