@@ -55,18 +55,19 @@ T_IMU = 0  # the next IMU sample
 T_SLOW, T_GUIDE, T_DIST = 1, 2, 3  # the slower sensors', guidance's and the disturbances' next tick
 T_ITF_LO, T_ITF_HI = 4, 5  # the IMU's interference window [lo, hi)
 N_TICKS = 6
-# ... in FastPath.ints
-I_ROW = 0  # the IMU's output row j
-I_BLOCKED = 1  # 1: visited in Python only (no kernel controller, or a frozen accelerometer)
-I_KIND = 2  # PID, ADRC, LADRC or 0
-I_REPEATS, I_FREEZE_N = 3, 4  # the accelerometer's repeats so far, and how many freeze it
-I_HAS_LAST = 5  # a last accelerometer reading exists (last_acc[i])
-I_FROZE = 6  # the accelerometer froze at a fast tick (the EKF is told at the sync)
-I_PENDING = 7  # fast ticks since the last export (rows of pend[i])
-I_PERIOD, I_SD_ADDR = 8, 9  # the IMU's period in ticks; the accelerometer's address in sensordata
-I_EST_N = 10  # samples in the estimator sums
-I_ROW_EXPORTED = 11  # j at the last export
-I_ALIGNED = 12  # the AHRS has aligned
+# ... in FastPath.ints; slots 0 to N_EXPORTED - 1 are what `export` writes (and `sync` reads in one call)
+I_ROW, I_ROW_EXPORTED = 0, 1  # the IMU's output row j, and j at the last export
+I_REPEATS = 2  # the accelerometer's repeats so far
+I_HAS_LAST = 3  # a last accelerometer reading exists (last_acc[i])
+I_BLOCKED = 4  # 1: visited in Python only (no kernel controller, or a frozen accelerometer)
+I_ALIGNED = 5  # the AHRS has aligned
+I_PENDING = 6  # fast ticks since the last export (rows of pend[i])
+I_EST_N = 7  # samples in the estimator sums
+N_EXPORTED = 8
+I_KIND = 8  # PID, ADRC, LADRC or 0
+I_FREEZE_N = 9  # how many repeats freeze the accelerometer
+I_FROZE = 10  # the accelerometer froze at a fast tick (the EKF is told at the sync)
+I_PERIOD, I_SD_ADDR = 11, 12  # the IMU's period in ticks; the accelerometer's address in sensordata
 I_CONTROLLED = 13  # attitude control ran since the last export
 N_INTS = 14
 # ... and in FastPath.floats
@@ -76,8 +77,21 @@ F_EST_T = 4  # s, the AHRS estimate's time
 N_FLOATS = 5
 
 
+def _ramp() -> int:
+    """How many samples the growing first noise blocks (16, 32, ... below BLOCK) hold together."""
+    total, n = 0, 16
+    while n < BLOCK:
+        total, n = total + n, 2 * n
+    return total
+
+
+_RAMP = _ramp()
+
+
 def noise_row(c: int) -> int:
     """The row of IMU sample c (0-based) in its noise block (uavctl.noise: blocks of 16, 32, ..., BLOCK)."""
+    if c >= _RAMP:  # past the growing blocks: every block is BLOCK rows
+        return (c - _RAMP) % BLOCK
     n = 16
     while c >= n:
         c -= n
@@ -207,6 +221,7 @@ class FastPath:
         self.pend = np.zeros((n, min(self._quiet) // s.imu + 1, 6))
         self.kernel_visits = 0  # vehicle-ticks flown by the kernel (the others were visited in Python)
         self._blocks: list[np.ndarray | None] = [None] * n  # the noise block each row of `noise` copies
+        self._sp_src: list[np.ndarray | None] = [None] * n  # the setpoint array each row of `sp` copies
         kinds = [self._kind(f) for f in flights]
         first = {kind: next((f for f, kd in zip(flights, kinds, strict=True) if kd == kind), None)
                  for kind in (PID, ADRC, LADRC)}
@@ -220,6 +235,14 @@ class FastPath:
         self.ladrc_p, self.ladrc_s = rows(LADRC, "params"), rows(LADRC, "state")
         self.ahrs = np.zeros((n, _N_S))
         self.mix_k = np.zeros((n, *flights[0].mixer._k.shape))
+        # fast_tick's arrays after `ids`, in its order (each is updated in place, never replaced)
+        self._arrays = (self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp, self.torque,
+                        self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.noise, self.pend, self.ahrs,
+                        self.pid_axes, self.pid_rate, self.pid_state, self.adrc_p, self.adrc_s, self.ladrc_p,
+                        self.ladrc_s, self.mix_k, self.t_max, self.applied)
+        # flight i's rows of the arrays export and sync use (a view made once: indexing costs at each visit)
+        self._rows = [(self.ticks[i], self.ints[i], self.floats[i], self.last_acc[i], self.sp[i], self.noise[i],
+                       self.pend[i], self.est[i], self.torque[i], self.thrusts[i]) for i in range(n)]
         for i, (f, kind) in enumerate(zip(flights, kinds, strict=True)):
             it = self.ints[i]
             it[I_KIND], it[I_BLOCKED] = kind, 0 if kind else 1
@@ -280,79 +303,77 @@ class FastPath:
 
     def tick(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> np.ndarray:
         """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
-        n = fast_tick(k, t, row, flying, ids, self.left, self.ticks, self.ints, self.floats, self.last_acc, self.sp,
-                      self.torque, self.thrusts, self.est, self.ctrl, self.sd, self.lsb, self.noise, self.pend,
-                      self.ahrs, self.pid_axes, self.pid_rate, self.pid_state, self.adrc_p, self.adrc_s,
-                      self.ladrc_p, self.ladrc_s, self.mix_k, self.t_max, self.applied)
+        n = fast_tick(k, t, row, flying, ids, *self._arrays)
         self.kernel_visits += len(ids) - n
         return self.left[:n]
 
     def export(self, i: int) -> None:
         """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
-        f = self.flights[i]
-        it = self.ints[i]
+        tk, it, fl, last_acc, sp, noise, *_ = self._rows[i]
         if not it[I_KIND]:
             return
+        f = self.flights[i]
         suite = f.sensors
         imu, nav, bus = suite._imu, f.navigation, f.bus
-        tk = self.ticks[i]
-        tk[T_IMU] = _tick(imu.next_k)
-        tk[T_SLOW] = _tick(suite._slow_next_k)
-        tk[T_GUIDE] = _tick(f.next_guide)
-        tk[T_DIST] = _tick(f.disturbances.next_k)
-        it[I_ROW] = it[I_ROW_EXPORTED] = imu._j
+        # one scalar at a time: numpy takes a tuple into a slice through an array, several times slower
+        never = _NO_TICK  # min(x, never): math.inf -> never, a tick unchanged
+        tk[T_IMU] = min(imu.next_k, never)
+        tk[T_SLOW] = min(suite._slow_next_k, never)
+        tk[T_GUIDE] = min(f.next_guide, never)
+        tk[T_DIST] = min(f.disturbances.next_k, never)
         fr = nav._freeze
-        it[I_REPEATS] = fr._repeats
         last = fr._last
+        it[I_ROW] = it[I_ROW_EXPORTED] = imu._j
+        it[I_REPEATS] = fr._repeats
         it[I_HAS_LAST] = last is not None
         if last is not None:
-            self.last_acc[i] = last
+            last_acc[0], last_acc[1], last_acc[2] = last
         it[I_BLOCKED] = nav._accel_frozen
         it[I_ALIGNED] = f.ahrs._aligned
         it[I_PENDING] = 0
         it[I_EST_N] = nav._acc_n
-        fl = self.floats[i]
-        fl[F_COLLECTIVE], fl[F_SUM_UP], fl[F_SUM_X], fl[F_SUM_Y] = bus.collective, nav._acc_up, nav._acc_x, nav._acc_y
-        self.sp[i] = bus.sp_euler
+        fl[F_COLLECTIVE] = bus.collective
+        fl[F_SUM_UP], fl[F_SUM_X], fl[F_SUM_Y] = nav._acc_up, nav._acc_x, nav._acc_y
+        setpoint = bus.sp_euler
+        if setpoint is not self._sp_src[i]:  # guidance sets a new array when the setpoint changes, never writes one
+            self._sp_src[i] = setpoint
+            sp[:] = setpoint
         total = imu._noise.total
         if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
             self._blocks[i] = total
-            self.noise[i, : len(total)] = total
+            noise[: len(total)] = total
 
     def sync(self, i: int) -> None:
         """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
-        it = self.ints[i]
-        m = int(it[I_PENDING])
-        if m == 0:
+        tk, it, fl, last_acc, _, _, pend, est, torque, thrusts = self._rows[i]
+        if not it[I_PENDING]:
             return
+        _, j0, repeats, _, _, _, m, est_n = it[:N_EXPORTED].tolist()
         f = self.flights[i]
-        suite = f.sensors
-        imu, nav, bus = suite._imu, f.navigation, f.bus
+        imu, nav, bus = f.sensors._imu, f.navigation, f.bus
         advance = imu._noise.advance
         for _ in range(m):
             advance()
-        j0 = int(it[I_ROW_EXPORTED])
-        imu._out[j0 : j0 + m] = self.pend[i, :m]  # the readings, in the IMU's own block (a stuck axis repeats them)
+        imu._out[j0 : j0 + m] = pend[:m]  # the readings, in the IMU's own block (a stuck axis repeats them)
         imu._j = j0 + m
-        imu._next_sample = imu.next_k = int(self.ticks[i, T_IMU])
+        imu._next_sample = imu.next_k = tk.item(T_IMU)
         fr = nav._freeze
-        fr._repeats = int(it[I_REPEATS])
-        fr._last = tuple(self.last_acc[i].tolist())
-        fl = self.floats[i]
-        nav._acc_up, nav._acc_x, nav._acc_y = fl.item(F_SUM_UP), fl.item(F_SUM_X), fl.item(F_SUM_Y)
-        nav._acc_n = int(it[I_EST_N])
+        fr._repeats = repeats
+        fr._last = tuple(last_acc.tolist())
+        _, nav._acc_up, nav._acc_x, nav._acc_y, t_est = fl.tolist()  # the F_* slots, in order
+        nav._acc_n = est_n
         if it[I_FROZE]:  # the accelerometer froze at the last fast tick
             it[I_FROZE] = 0
             nav._accel_frozen = True
             if nav._ekf is not None:
                 nav._ekf.set_accel_stuck(True)
-        o = self.est[i].copy()
+        o = est.copy()
         f.ahrs._out = o
-        att = bus.att = _message(fl.item(F_EST_T), o, o.item(_O_ACC_W + 2), "ahrs")
+        att = bus.att = _message(t_est, o, o.item(_O_ACC_W + 2), "ahrs")
         if it[I_CONTROLLED]:  # attitude control ran (not in the hold phase)
             it[I_CONTROLLED] = 0
             stage = f.attitude
             stage._att, stage._stale = att, 0
-            bus.torque = self.torque[i].copy()
-            bus.thrusts = self.thrusts[i].copy()
+            bus.torque = torque.copy()
+            bus.thrusts = thrusts.copy()
         it[I_PENDING] = 0
