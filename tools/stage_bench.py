@@ -2,11 +2,12 @@
 
 One run measures, on the lockstep benchmark's hover phase (tools/bench.py: 4 s, seeds 0..N-1):
   - a solo flight (`Flight.run`) and a lockstep group of N flights (default 64, one MuJoCo thread);
-  - for each, the wall time outside the physics (MuJoCo's step), the fast kernel (`FastPath.tick`) and the
-    altitude estimators' `step` (another module's work): the stages' Python, in us per vehicle and simulated
-    ms ("python"), and split by stage in a second, fully timed flight (each timed call adds ~0.3 us);
+  - for each, the time outside the physics (MuJoCo's step) and the altitude estimators' `step` (another
+    module's work): the stages' glue, Python and the lockstep fast kernel (`FastPath.tick`), in us per vehicle
+    and simulated ms, and split by stage in a second, fully timed flight (each timed call adds ~0.5 us);
   - raw `mj_step`'s real-time factor next to each, and the ratio of the per-vehicle real-time factor to it.
-Each number is the min over `--repeats` runs (the machine is shared: the min is the least disturbed).
+Times are CPU time of the process (`time.process_time`), less disturbed than wall time on a shared machine, and
+each number is the min over `--repeats` runs.
 
     python tools/stage_bench.py [--n 64] [--repeats 3] [--controller adrc]
 """
@@ -19,7 +20,7 @@ from collections import Counter
 from collections.abc import Callable
 from contextlib import contextmanager
 
-from bench import LOCKSTEP_DURATION_S, LOCKSTEP_SCENARIO, raw_rtf  # tools/bench.py
+from bench import LOCKSTEP_DURATION_S, LOCKSTEP_SCENARIO  # tools/bench.py
 from machine import cpu_model
 
 from uavctl.estimation import make_altitude_estimators
@@ -27,14 +28,16 @@ from uavctl.flight import Flight
 from uavctl.lockstep import LockstepFlight, LockstepGroup
 from uavctl.lockstep.fast import FastPath
 from uavctl.lockstep.physics import BatchPhysics
+from uavctl.mujoco_env import mujoco
 from uavctl.plant import Plant
 from uavctl.scenario import load_scenario
 from uavctl.sensors import SensorSuite
 from uavctl.stages import AttitudeControl, Guidance, HeightControl, Logger, Navigation
 
-# (class, method, label) of every timed call; the first group is not the stages' Python
-EXCLUDED = ["physics", "fast kernel", "altitude estimators"]
+EXCLUDED = ["physics", "altitude estimators"]  # not the stages' glue
+# (class, method, label) of every stage's timed call
 STAGES = [
+    (FastPath, "tick", "fast kernel"),
     (SensorSuite, "poll", "sensors.poll"),
     (Navigation, "sense", "navigation.sense"),
     (Navigation, "estimate", "navigation.estimate (own)"),
@@ -47,17 +50,30 @@ STAGES = [
 ]
 
 
+CLOCK = time.process_time
+
+
+def raw_rtf(model_path: str, sim_s: float) -> float:
+    """Raw `mj_step`'s real-time factor on the model, in CPU time."""
+    plant = Plant(model_path)
+    m, d = plant.model, plant.data
+    t0 = CLOCK()
+    for _ in range(round(sim_s * plant.physics_hz)):
+        mujoco.mj_step(m, d)
+    return sim_s / (CLOCK() - t0)
+
+
 @contextmanager
 def timers(spent: Counter, stages: bool):
     """Time the physics, the fast kernel and the altitude estimators (and, with `stages`, every stage) into
     `spent` (s per label), by wrapping their classes' methods for the duration."""
     est_classes = {type(e) for e in make_altitude_estimators(load_scenario(LOCKSTEP_SCENARIO).estimator, 0.0).values()}
-    wrapped = [(Plant, "step", "physics"), (BatchPhysics, "step", "physics"), (FastPath, "tick", "fast kernel")]
+    wrapped = [(Plant, "step", "physics"), (BatchPhysics, "step", "physics")]
     wrapped += [(c, "step", "altitude estimators") for c in est_classes]
     if stages:
         wrapped += STAGES
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in wrapped]
-    clock = time.perf_counter
+    clock = CLOCK
 
     def timed(fn: Callable, label: str) -> Callable:
         def call(*args):
@@ -77,7 +93,7 @@ def timers(spent: Counter, stages: bool):
 
 
 def fly(n: int, controller: str, stages: bool) -> tuple[float, float, Counter]:
-    """(wall s, vehicle-simulated s, timed s by label) of a solo flight (n = 0) or a lockstep group of n."""
+    """(CPU s, vehicle-simulated s, timed s by label) of a solo flight (n = 0) or a lockstep group of n."""
     scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
     spent: Counter = Counter()
     sim = [0.0]
@@ -92,28 +108,28 @@ def fly(n: int, controller: str, stages: bool) -> tuple[float, float, Counter]:
     else:
         group = LockstepGroup([LockstepFlight(scn, controller, None, seed) for seed in range(n)], 1)
     with timers(spent, stages):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         if n == 0:
             sim[0] = flight.run().t_s[-1]
         else:
             group.run(done)
-        wall = time.perf_counter() - t0
-    return wall, sim[0], spent
+        cpu = CLOCK() - t0
+    return cpu, sim[0], spent
 
 
 def measure(n: int, controller: str, repeats: int) -> dict:
-    """The min over repeats of the python us per vehicle and simulated ms, its split, and the ratio to raw."""
+    """The min over repeats of the glue's us per vehicle and simulated ms, its split, and the ratio to raw."""
     model = load_scenario(LOCKSTEP_SCENARIO).vehicle.model
     best: dict = {}
     for _ in range(repeats):
         raw = raw_rtf(model, 2.0)
-        wall, sim, spent = fly(n, controller, False)
+        cpu, sim, spent = fly(n, controller, False)
         raw = max(raw, raw_rtf(model, 2.0))
-        per_ms = 1e6 / (sim * 1e3)  # s of wall -> us per vehicle and simulated ms
-        python = (wall - sum(spent[k] for k in EXCLUDED)) * per_ms
-        ratio = sim / wall / raw
-        if not best or python < best["python"]:
-            best.update(python=python, total=wall * per_ms, ratio=ratio)
+        per_ms = 1e6 / (sim * 1e3)  # s -> us per vehicle and simulated ms
+        glue = (cpu - sum(spent[k] for k in EXCLUDED)) * per_ms
+        ratio = sim / cpu / raw
+        if not best or glue < best["glue"]:
+            best.update(glue=glue, total=cpu * per_ms, ratio=ratio)
         _, sim_t, spent_t = fly(n, controller, True)
         split = {label: spent_t[label] * 1e6 / (sim_t * 1e3) for _, _, label in STAGES if spent_t[label]}
         split["navigation.estimate (own)"] -= spent_t["altitude estimators"] * 1e6 / (sim_t * 1e3)
@@ -136,7 +152,7 @@ def main() -> None:
           f"min of {args.repeats}")
     for label, n in (("solo", 0), (f"lockstep N={args.n}", args.n)):
         m = measure(n, args.controller, args.repeats)
-        print(f"{label}: stages' Python {m['python']:.2f} us per vehicle-ms (total {m['total']:.2f}); "
+        print(f"{label}: stage glue {m['glue']:.2f} us per vehicle-ms (total {m['total']:.2f}); "
               f"per-vehicle speed / raw mj_step {m['best_ratio']:.3f}")
         for k, v in sorted(m["split"].items(), key=lambda kv: -kv[1]):
             print(f"    {k:30s} {v:6.2f} us/ms")

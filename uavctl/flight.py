@@ -380,7 +380,8 @@ class Flight:
         """("crashed" | "diverged", cause) when the flight has ended badly, else None (true position, velocity)."""
         px, py, pz = pos
         vx, vy, vz = vel
-        if not all(map(math.isfinite, (px, py, pz, vx, vy, vz))):
+        # x - x is 0 for a finite x and NaN for an infinite or NaN one: one comparison for the six
+        if (px - px) + (py - py) + (pz - pz) + (vx - vx) + (vy - vy) + (vz - vz) != 0.0:
             return "diverged", "non-finite state"
         sx, sy, sz = start
         if math.hypot(px - sx, py - sy, pz - sz) > RUNAWAY_DISTANCE_M:

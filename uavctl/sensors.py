@@ -292,7 +292,6 @@ class _Imu(_Sensor):
         self._lsb = np.array([cfg.accel_lsb] * 3 + [cfg.gyro_lsb] * 3)
         self.rebind_truth()  # self._view: the true specific force and rates, (6,), if the plant offers a live view
         self._out = np.empty((_IMU_ROWS + 1, 6))
-        self._halves: list[np.ndarray] = list(self._out.reshape(-1, 3))  # row r: accel 2r, gyro 2r + 1
         self._j = 1  # the row the next reading goes to
         self._first_block = True
 
@@ -316,7 +315,6 @@ class _Imu(_Sensor):
         out = np.empty((_IMU_ROWS + 1, 6))
         out[0] = self._out[self._j - 1]
         self._out = out
-        self._halves = list(out.reshape(-1, 3))
         self._j = 1
         self._first_block = False
 
@@ -327,10 +325,11 @@ class _Imu(_Sensor):
         j = self._j
         noise = self._noise
         i = noise.advance()  # first: it may draw a new block
-        _imu_clean(noise.total, i, self._lsb, self._out, j, self._truth())
+        out = self._out
+        _imu_clean(noise.total, i, self._lsb, out, j, self._truth())
         self._j = j + 1
-        h = self._halves
-        return ImuSample(k * self._dt, h[2 * j], h[2 * j + 1])
+        row = out[j]
+        return ImuSample(k * self._dt, row[:3], row[3:])
 
     def _disturbed(self, k: int) -> tuple[ImuSample | None, int]:
         if self._j > _IMU_ROWS:
@@ -343,10 +342,11 @@ class _Imu(_Sensor):
             return None, 0
         held = j > 1 or not self._first_block  # a reading to repeat exists
         packed = np.array(fx.offset + fx.scale + (fx.stuck if held else [False] * 6), dtype=np.float64)
-        _imu_effects(noise.bias, noise.white, i, self._lsb, packed, self._out, j, self._truth())
+        out = self._out
+        _imu_effects(noise.bias, noise.white, i, self._lsb, packed, out, j, self._truth())
         self._j = j + 1
-        h = self._halves
-        return ImuSample(k * self._dt, h[2 * j], h[2 * j + 1]), fx.extra_ticks
+        row = out[j]
+        return ImuSample(k * self._dt, row[:3], row[3:]), fx.extra_ticks
 
 
 class _Mag(_Sensor):

@@ -307,8 +307,8 @@ class Ahrs:
         attitude_estimator_q does with ATT_ACC_COMP, the reference for the accelerometer then becomes
         the expected specific force a_w + g·ẑ instead of g·ẑ.
         """
-        ax, ay, az = accel_w
-        self._s[_S_MOTION : _S_MOTION + 3] = (float(ax), float(ay), float(az))
+        s = self._s
+        s[_S_MOTION], s[_S_MOTION + 1], s[_S_MOTION + 2] = accel_w  # scalar by scalar: cheaper than a slice
 
     @property
     def gyro_bias_rad_s(self) -> tuple[float, float, float]:

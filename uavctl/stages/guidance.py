@@ -90,9 +90,9 @@ class Guidance:
 
     def _next_tick(self, k: int) -> int:
         """The next tick after k at which `step` has work: a z_sp read, a schedule step, a position update."""
-        due = [_next_multiple(k, self._p_pos)] if self._position_mode else []
+        nxt = (k // self._p_pos + 1) * self._p_pos if self._position_mode else math.inf  # next multiples of k
         if self._plan is None:
-            due += [_next_multiple(k, self._p_hgt), _next_multiple(k, self._p_log)]
+            nxt = min(nxt, (k // self._p_hgt + 1) * self._p_hgt, (k // self._p_log + 1) * self._p_log)
             if self._next_att_t < math.inf:
                 # the first visited tick whose time t = j·dt reaches the step (the comparison step() makes)
                 dt, base, t_next = self._dt, self._base, self._next_att_t
@@ -101,13 +101,13 @@ class Guidance:
                     j -= base
                 while j * dt < t_next:
                     j += base
-                due.append(j)
-        return min(due, default=math.inf)
+                nxt = min(nxt, j)
+        return nxt
 
     def log(self, row: list) -> None:
         bus = self.bus
-        sp_xy = bus.sp_xy
-        row[COL.sp_pos_w] = [sp_xy[0], sp_xy[1], bus.z_sp]
+        x, y = bus.sp_xy.tolist()
+        row[COL.sp_pos_w] = [x, y, bus.z_sp]
         row[COL.sp_euler] = bus.sp_euler.tolist()
 
 

@@ -54,7 +54,9 @@ class Logger:
             write(row)
         log, r = self.log, self.rows
         log.table[r] = row  # floats, not numpy scalars (cheaper)
-        log.health[r] = self._health()
+        health = self._health()
+        if any(health):  # the rows start at 0 (healthy): most flights never write one
+            log.health[r] = health
         self.rows = log.n = r + 1
         if self._sink is not None and (self.rows - self._sent) * self._period_ticks * self._dt >= 0.1:
             self.flush()
