@@ -8,10 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kernel_check import compiled_and_interpreted
 
 from uavctl.flightlog import FlightLog, Step, Window
 from uavctl.metrics import (
     REST_HEIGHT_M,
+    _lag_correlations,
     crossing_time,
     flight_metrics,
     lag_by_xcorr,
@@ -243,6 +245,38 @@ def test_lag_is_none_without_common_motion() -> None:
     still = np.ones_like(t)
     assert lag_by_xcorr(t, still, still + rng.normal(0.0, 0.01, t.size)) is None
     assert lag_by_xcorr(t[:5], t[:5], t[:5]) is None
+
+
+def test_the_lag_kernel_is_the_pearson_correlation_at_each_lag() -> None:
+    """The compiled lag search gives each lag's correlation over the overlap, as numpy computes it."""
+    rng = np.random.default_rng(5)
+    a, b = rng.normal(size=300).cumsum(), rng.normal(size=300).cumsum()
+    max_lag = 40
+    corr = np.empty(2 * max_lag + 1)
+    _lag_correlations(a, b, max_lag, corr)
+    for i, lag in enumerate(range(-max_lag, max_lag + 1)):
+        x = a[max(0, -lag) : a.size - max(0, lag)]
+        y = b[max(0, lag) : b.size - max(0, -lag)]
+        assert corr[i] == pytest.approx(np.corrcoef(x, y)[0, 1], rel=1e-12, abs=1e-14)
+    flat = np.ones(50)
+    _lag_correlations(flat, a[:50], 3, corr[:7])
+    assert np.isnan(corr[:7]).all()  # no variance: no correlation
+
+
+_LAG_RUN = """
+import numpy as np
+from uavctl.metrics import _lag_correlations
+rng = np.random.default_rng(9)
+a, b = rng.normal(size=500).cumsum(), rng.normal(size=500).cumsum()
+corr = np.empty(121)
+_lag_correlations(a, b, 60, corr)
+print(corr.tobytes().hex())
+"""
+
+
+def test_the_lag_kernel_compiled_and_interpreted_agree() -> None:
+    compiled, interpreted = compiled_and_interpreted(_LAG_RUN)
+    assert compiled == interpreted
 
 
 def test_nees_of_a_consistent_and_an_overconfident_estimate() -> None:

@@ -1,9 +1,9 @@
 """Flight metrics from a FlightLog: step response, tracking error, estimate error, control effort.
 
-The helpers are pure numpy on arrays. `flight_metrics` assembles them into a JSON-ready nested dict:
-angles in degrees (users read them), heights in metres, times in seconds. Rows where a value is NaN
-(missing measurement, unwritten row) are skipped; a metric that cannot be computed is None, never NaN.
-Everything is deterministic: the same log gives the same numbers.
+The helpers are numpy on arrays (the lag search's inner loop is a compiled kernel). `flight_metrics`
+assembles them into a JSON-ready nested dict: angles in degrees (users read them), heights in metres,
+times in seconds. Rows where a value is NaN (missing measurement, unwritten row) are skipped; a metric
+that cannot be computed is None, never NaN. Everything is deterministic: the same log gives the same numbers.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import numpy as np
 
 from uavctl.estimator_metrics import fdi_metrics
 from uavctl.flightlog import FlightLog, Step, Window
+from uavctl.jit import kernel
 
 ANGLE_CHANNELS = ("roll", "pitch", "yaw")
 CHANNELS = (*ANGLE_CHANNELS, "altitude")
@@ -178,13 +179,7 @@ def lag_by_xcorr(
     b = _detrend(_fill_gaps(t, sig), t)
     lags = np.arange(-max_lag, max_lag + 1)
     corr = np.empty(lags.size)
-    for i, lag in enumerate(lags):
-        x = a[max(0, -lag) : n - max(0, lag)]
-        y = b[max(0, lag) : n - max(0, -lag)]
-        x = x - x.mean()
-        y = y - y.mean()
-        den = math.sqrt(float(x @ x) * float(y @ y))
-        corr[i] = float(x @ y) / den if den > 0.0 else np.nan
+    _lag_correlations(a, b, max_lag, corr)
     if not np.isfinite(corr).any():
         return None
     k = int(np.nanargmax(corr))
@@ -194,6 +189,34 @@ def lag_by_xcorr(
     curv = c0 - 2.0 * c1 + c2
     delta = 0.5 * (c0 - c2) / curv if curv < 0.0 else 0.0
     return num((lags[k] + delta) * dt)
+
+
+@kernel
+def _lag_correlations(a: np.ndarray, b: np.ndarray, max_lag: int, corr: np.ndarray) -> None:
+    """corr[i] = the Pearson correlation of a[k] with b[k + L] over their overlap, for L = i - max_lag.
+
+    Two passes per lag (the means, then the centred sums), as numerically sound as centring first; one
+    compiled loop instead of six numpy calls per lag (a 20 s flight's 401 lags cost ~10 ms that way).
+    """
+    n = a.size
+    for i in range(2 * max_lag + 1):
+        lag = i - max_lag
+        ia, ib = max(0, -lag), max(0, lag)
+        m = n - abs(lag)
+        sa = sb = 0.0
+        for k in range(m):
+            sa += a[ia + k]
+            sb += b[ib + k]
+        ma, mb = sa / m, sb / m
+        sxy = sxx = syy = 0.0
+        for k in range(m):
+            x = a[ia + k] - ma
+            y = b[ib + k] - mb
+            sxy += x * y
+            sxx += x * x
+            syy += y * y
+        den = math.sqrt(sxx * syy)
+        corr[i] = sxy / den if den > 0.0 else math.nan
 
 
 def nees_mean(err: np.ndarray, std: np.ndarray) -> float | None:

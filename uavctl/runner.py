@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import platform
 from collections.abc import Callable
@@ -23,7 +24,9 @@ RUN_FILES = ("result.json", "flight.npz", "flight.rrd", ERROR_FILE)
 PACKAGES = ("uavctl", "mujoco", "numpy", "filterpy", "rerun-sdk", "pydantic", "scipy")
 
 
+@functools.cache
 def package_versions() -> dict[str, str]:
+    """The versions a result was made with (read once per process: importlib.metadata takes ~13 ms)."""
     versions = {"python": platform.python_version()}
     for name in PACKAGES:
         try:
@@ -59,7 +62,7 @@ def result_dict(scn: Scenario, log: FlightLog, scenario_file: str | None) -> dic
         "outcome_time_s": log.outcome_time_s,
         "outcome_cause": log.outcome_cause,
         "metrics": finite_or_none(flight_metrics(log)),
-        "provenance": {"scenario_sha256": scn.source_hash, "versions": package_versions()},
+        "provenance": {"scenario_sha256": scn.source_hash, "versions": dict(package_versions())},
         "files": {"timeseries": "flight.npz", "recording": "flight.rrd"},
         # the flight's drawn vehicle (uavctl/randomize.py), only when the scenario randomizes
         **({"physical": log.physical} if log.physical is not None else {}),
