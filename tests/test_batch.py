@@ -639,3 +639,35 @@ def test_a_task_the_executor_cancels_is_an_error_row_not_lost(two_scenarios, tmp
         result = batch.run_batch(runs, out, ex, progress=Recorder(out))
     assert [r["status"] for r in result.rows] == ["done", "error", "done"]
     assert "CancelledError" in result.rows[1]["error"]
+
+
+class CtrlCWhileReadingAResult(Future):
+    """A finished task whose result is read just as a Ctrl-C lands (the signal can reach another thread
+    first, so Python raises it a little later, wherever the main thread then is)."""
+
+    def result(self, timeout=None):
+        raise KeyboardInterrupt
+
+
+class HandsOverOneInterruptedResult(ThreadPoolExecutor):
+    def __init__(self) -> None:
+        super().__init__(1)
+        self.submitted = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.submitted += 1
+        if self.submitted == 2:
+            fut = CtrlCWhileReadingAResult()
+            fut.set_running_or_notify_cancel()
+            fut.set_result(None)
+            return fut
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_ctrl_c_while_a_result_is_read_interrupts_the_batch(two_scenarios, tmp_path):
+    runs = batch.plan_runs([two_scenarios[0]], seeds=4)
+    out = tmp_path / "out"
+    with HandsOverOneInterruptedResult() as ex:
+        result = batch.run_batch(runs, out, ex, progress=Recorder(out), max_in_flight=1)
+    assert result.interrupted  # not an error row of that task's runs, with the batch flying on
+    assert all(r["status"] != "error" for r in result.rows)

@@ -15,7 +15,8 @@ README's Performance block from it (tools/perf_doc.py; a test checks the two agr
 --lockstep measures lockstep groups instead (uavctl.lockstep): N = 1, 16, 64, 256 flights of the campaign's
 hover phase (seeds 0..N-1, 4 s each) with 1 and 2 MuJoCo threads, each timed next to a raw `mj_step` run of
 the same model; it prints the per-vehicle real-time factor (N x simulated time / wall time), its ratio to
-raw `mj_step`, and where a group's time goes (batch physics, the fast kernel, the Python-visited stages).
+raw `mj_step`, and where a group's time goes (batch physics, the fast kernel, the Python-visited stages);
+then N = 64 split over 2 worker processes flying at once (as `uavctl batch --workers 2` does).
 With --record it writes docs/lockstep.json and the README's lockstep block (tools/lockstep_doc.py).
 """
 
@@ -23,9 +24,11 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import multiprocessing
 import os
 import statistics
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import lockstep_doc  # tools/lockstep_doc.py
@@ -34,6 +37,7 @@ from machine import cpu_model
 
 from uavctl.atomic import write_json
 from uavctl.flight import Flight
+from uavctl.lockstep import LockstepFlight, LockstepGroup
 from uavctl.mujoco_env import mujoco
 from uavctl.plant import Plant
 from uavctl.scenario import Scenario, load_scenario
@@ -68,8 +72,6 @@ LOCKSTEP_DURATION_S = 4.0
 
 def lockstep_group(scenario: Path, controller: str, n: int, nthread: int) -> dict[str, float]:
     """Fly n seeds of `scenario` as one lockstep group; the per-vehicle real-time factor and the time split."""
-    from uavctl.lockstep import LockstepFlight, LockstepGroup
-
     scn = load_scenario(scenario, {"duration_s": LOCKSTEP_DURATION_S})
     group = LockstepGroup([LockstepFlight(scn, controller, None, seed) for seed in range(n)], nthread)
     physics_s, kernel_s = [0.0], [0.0]
@@ -111,6 +113,32 @@ def lockstep_group(scenario: Path, controller: str, n: int, nthread: int) -> dic
             "kernel_visits": group.fast.kernel_visits if group.fast is not None else 0}
 
 
+def _timed_group(controller: str, seeds: range) -> tuple[float, float, float]:
+    """In a worker process: fly `seeds` as one lockstep group; (start, end) on the system-wide monotonic
+    clock, and the simulated seconds flown."""
+    scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
+    group = LockstepGroup([LockstepFlight(scn, controller, None, seed) for seed in seeds], 1)
+    sim_s = []
+    t0 = time.monotonic()
+    group.run(lambda i, log, exc: sim_s.append(log.t_s[-1]) if exc is None else None)
+    return t0, time.monotonic(), sum(sim_s)
+
+
+def lockstep_processes(controller: str, n: int = 64, workers: int = 2) -> dict[str, float]:
+    """n flights split over `workers` processes flying at once (as `uavctl batch --workers` does), each
+    one lockstep group on one MuJoCo thread: the per-vehicle real-time factor over the processes' span."""
+    chunks = [range(w, n, workers) for w in range(workers)]
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        list(pool.map(_timed_group, [controller] * workers, [range(2)] * workers))  # loads the kernels
+        raw = raw_rtf(str(load_scenario(LOCKSTEP_SCENARIO).vehicle.model), 5.0)
+        spans = list(pool.map(_timed_group, [controller] * workers, chunks))
+        raw_after = raw_rtf(str(load_scenario(LOCKSTEP_SCENARIO).vehicle.model), 5.0)
+    wall = max(e for _, e, _ in spans) - min(s for s, _, _ in spans)
+    rtf = sum(sim for *_, sim in spans) / wall
+    return {"n": n, "workers": workers, "rtf_per_vehicle": rtf, "wall_s": wall, "raw_rtf": (raw + raw_after) / 2,
+            "ratio": rtf / ((raw + raw_after) / 2)}
+
+
 def lockstep_sweep(controller: str) -> dict:
     """Every (N, threads) of the sweep, each next to a raw mj_step run; the solo full stack for reference."""
     scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
@@ -129,10 +157,14 @@ def lockstep_sweep(controller: str) -> dict:
                   f"raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
+    processes = lockstep_processes(controller)
+    p = processes
+    print(f"N={p['n']:4d} on {p['workers']} processes: per vehicle {p['rtf_per_vehicle']:6.1f}x "
+          f"real time, ratio {p['ratio']:.3f}", flush=True)
     stack_rtf(scn, controller)  # untimed: the solo path's first flight in a process loads its kernels
     solo = statistics.median(stack_rtf(scn, controller) / raw_rtf(scn.vehicle.model, 5.0) for _ in range(3))
     return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,
-            "physics_hz": scn.rates_hz.physics, "rows": rows, "solo_ratio": solo,
+            "physics_hz": scn.rates_hz.physics, "rows": rows, "processes": processes, "solo_ratio": solo,
             "cpu": cpu_model(), "cpus": len(os.sched_getaffinity(0)), "date": datetime.date.today().isoformat()}
 
 

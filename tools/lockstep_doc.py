@@ -47,6 +47,12 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     gain = two["rtf_per_vehicle"] / one["rtf_per_vehicle"]
     ok1 = "reached" if one["ratio"] >= TARGET_RATIO else "not reached"
     ok2 = "reached" if gain >= TARGET_THREADS else "not reached"
+    procs = doc.get("processes")
+    on_two = "" if procs is None else (
+        f" Two worker processes of {procs['n'] // procs['workers']} flights each, flying at once (as "
+        f"`uavctl batch --workers 2` does), ran at {procs['rtf_per_vehicle']:.1f}× real time per vehicle, "
+        f"{procs['rtf_per_vehicle'] / one['rtf_per_vehicle']:.2f}× one process of {one['n']}: the second core "
+        "pays through processes, not through MuJoCo's threads, while the stages run in Python under its lock.")
     lines += [
         "",
         f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step` "
@@ -55,7 +61,7 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
         f"over 1 at N = 64: {TARGET_THREADS}×, {ok2} ({gain:.2f}×). The Python column is where the time goes: "
         "the 100 Hz stages (EKF with FDI, the other estimators, guidance, height control, logging) still run "
         "per vehicle in Python (docs/lockstep.md). `python tools/bench.py --lockstep --record` measures again "
-        "and rewrites this block.",
+        f"and rewrites this block.{on_two}",
     ]
     if wall is not None:
         def both(name: str) -> str:

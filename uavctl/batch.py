@@ -562,6 +562,8 @@ def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: 
         try:
             statuses = fut.result()
             statuses = [statuses] if isinstance(statuses, dict) else statuses
+        except KeyboardInterrupt:  # a Ctrl-C that Python raises while the result is read is the batch's
+            raise
         except BaseException as exc:  # the executor failed (a worker died, a cancelled Dask task, ...)
             statuses = [{"status": "error", "error": f"{type(exc).__name__}: {exc}", "elapsed_s": None,
                          "traceback": "".join(traceback.format_exception(exc))}] * len(task)
