@@ -157,14 +157,13 @@ def lockstep_sweep(controller: str) -> dict:
                   f"raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
-    processes = lockstep_processes(controller)
-    p = processes
+    p = lockstep_processes(controller)
     print(f"N={p['n']:4d} on {p['workers']} processes: per vehicle {p['rtf_per_vehicle']:6.1f}x "
           f"real time, ratio {p['ratio']:.3f}", flush=True)
     stack_rtf(scn, controller)  # untimed: the solo path's first flight in a process loads its kernels
     solo = statistics.median(stack_rtf(scn, controller) / raw_rtf(scn.vehicle.model, 5.0) for _ in range(3))
     return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,
-            "physics_hz": scn.rates_hz.physics, "rows": rows, "processes": processes, "solo_ratio": solo,
+            "physics_hz": scn.rates_hz.physics, "rows": rows, "processes": p, "solo_ratio": solo,
             "cpu": cpu_model(), "cpus": len(os.sched_getaffinity(0)), "date": datetime.date.today().isoformat()}
 
 
