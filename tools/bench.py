@@ -120,7 +120,7 @@ def _timed_group(controller: str, seeds: range) -> tuple[float, float, float]:
     group = LockstepGroup([LockstepFlight(scn, controller, None, seed) for seed in seeds], 1)
     sim_s = []
     t0 = time.monotonic()
-    group.run(lambda i, log, exc: sim_s.append(log.t_s[-1]) if exc is None else None)
+    group.run(lambda i, log, exc: sim_s.append(float(log.t_s[-1])) if exc is None else None)
     return t0, time.monotonic(), sum(sim_s)
 
 
