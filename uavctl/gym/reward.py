@@ -4,13 +4,13 @@ Per control step of length Δt (s):
 
     r = −Δt·(w_att·|e_att|² + w_alt·e_z² + w_pos·|e_xy|² + w_effort·|a/a_max|²) − w_jitter·|Δa/a_max|²
 
-e_att (rad, yaw wrapped to (−π, π]) is the true attitude minus guidance's attitude setpoint (the scenario's
-schedule, or the position loop's command when it holds or flies a route); e_z (m) the true height minus the
-altitude setpoint; e_xy (m) the horizontal position error, counted only where the scenario holds a position
-or flies waypoints. a is the action, a_max the bound of its space on each axis; Δa its change from the
-previous step. The tracking terms are integrated over time (Δt), so a return does not depend on the control
-rate; the jitter term is per step. A crash or divergence costs w_crash per second of the flight it cuts off,
-so ending early is never a way to stop paying.
+e_att (rad, each angle wrapped to [−π, π): squared, either end may be open) is the true attitude minus
+guidance's attitude setpoint (the scenario's schedule, or the position loop's command when it holds or flies a
+route); e_z (m) the true height minus the altitude setpoint; e_xy (m) the horizontal position error, counted
+only where the scenario holds a position or flies waypoints. a is the action, a_max the bound of its space on
+each axis; Δa its change from the previous step. The tracking terms are integrated over time (Δt), so a return
+does not depend on the control rate; the jitter term is per step. A crash or divergence costs w_crash per
+second of the flight it cuts off, so ending early is never a way to stop paying.
 
 The reward reads the true state, as the flight metrics do: it is the environment's judgement of the flight,
 not something the agent observes.
@@ -42,6 +42,7 @@ class RewardWeights(Strict):
 
 
 def _wrap(a: np.ndarray) -> np.ndarray:
+    """Angles wrapped to [−π, π) (numpy's floored %, elementwise)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
