@@ -438,6 +438,8 @@ class Plant:
 
     def _touches_ground(self, d: mujoco.MjData) -> bool:
         """Whether a contact of `d` is between a ground geom and a vehicle geom."""
+        if not d.ncon:  # no contact at all (in flight)
+            return False
         return any(
             (d.contact[i].geom1 in self._ground_geoms) != (d.contact[i].geom2 in self._ground_geoms)
             for i in range(d.ncon)
