@@ -66,6 +66,7 @@ from uavctl.estimation.ekf_core import (
     fuse_height,
 )
 from uavctl.estimation.fdi import (
+    BLAMED,
     HEALTHY,
     ISOLATED,
     STATE_NAMES,
@@ -151,8 +152,11 @@ class EkfConfig(Strict):
 
 @dataclass(slots=True)
 class _Health:
-    """Gate bookkeeping of one sensor."""
+    """Gate bookkeeping of one sensor, with its fixed traits (looked up once per sample)."""
 
+    index: float  # its index in `AltitudeEkf.sensor_names` (the innovation log's sensor column)
+    baro: bool  # measures z + b1 (else z)
+    unbiased: bool  # in UNBIASED_SOURCES
     healthy: bool = True
     fail_since: float | None = None  # s, start of the current run of gate failures
     pass_since: float | None = None  # s, start of the current run of gate passes
@@ -178,7 +182,7 @@ class AltitudeEkf:
         self._q_dt = -1.0
         self._q: dict[tuple[bool, bool], np.ndarray] = {}
         self._check = AccelCheck(cfg)
-        self._index = {name: float(i) for i, name in enumerate(self.sensor_names)}
+        self._recover_after = cfg.recover_after_s
         self.fdi = HeightFdi(cfg.fdi, SOURCE_PRIORITY, self._timeout, cfg.baro_bias_rw)
         self.reset(0.0)
 
@@ -199,7 +203,9 @@ class AltitudeEkf:
         )
         self._t: float | None = None
         self._align_until: float | None = None
-        self._health = {s: _Health() for s in SOURCE_PRIORITY}
+        self._health = {
+            s: _Health(float(i), s == "baro", s in UNBIASED_SOURCES) for i, s in enumerate(SOURCE_PRIORITY)
+        }
         self._last_fused: dict[str, float] = {}
         self._last_unbiased = -math.inf  # s, when an unbiased reference was last fused
         self._bad_accel_until = -math.inf
@@ -208,8 +214,6 @@ class AltitudeEkf:
         self._accel_missing = False  # the last step had no accelerometer data (frozen, or an IMU gap)
         self._check.reset(z0)
         self.fdi.reset(z0)
-        self._imu_acc = 0.0  # m/s^2, bias-corrected vertical acceleration driving the FDI's IMU-only height
-        self._imu_b3 = 0.0  # m/s^2, the accelerometer bias it is corrected by
         self._readmit: set[str] = set()  # sources readmitted by the FDI, whose next sample grows P
         self._active: HeightSource = "none"
         self._new_ref = False  # the reference changed: its next sample may grow P instead of jumping
@@ -338,7 +342,7 @@ class AltitudeEkf:
         missing = not has_accel and predict
         if missing != self._accel_missing:
             self._accel_missing, self._health_now = missing, None
-        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = ekf_step(
+        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std, p_zv = ekf_step(
             kf.x,
             kf.P,
             kf.F,
@@ -346,6 +350,7 @@ class AltitudeEkf:
             kf.K,
             kf.work,
             self._check.imu,
+            self.fdi.consistency.imu,
             kf.dt,
             dt,
             predict,
@@ -354,24 +359,16 @@ class AltitudeEkf:
             has_accel,
             accel_up_mps2 if has_accel else 0.0,
             self._r_accel_bad if bad_accel else self._r_accel,
+            bad_accel,
         )
         if zupt or has_accel:
             kf.y, kf.S = y, s
         if anchored:
             self._check.reanchored(dz, dv, t_s)
-        fdi = self.fdi
-        if dt > 0.0:
-            fdi.consistency.propagate(dt, self._imu_acc)
-        if has_accel:
-            # held until the next step; while the accelerometer is flagged bad, on b3 from before the flag (b3 then
-            # follows the references, and the track must stay independent of them)
-            if not self._bad_accel:
-                self._imu_b3 = kf.x.item(B3)
-            self._imu_acc = accel_up_mps2 - self._imu_b3
         if not heights:
             health = self._health_now or self._healthy()
             self._est = AltitudeEstimate(t_s, z, vz, az, z_std, vz_std, self._active_ref(t_s, health), health)
-            self._track.append((t_s, z, vz, z_std * z_std, kf.P.item(Z, VZ), vz_std * vz_std))
+            self._track.append((t_s, z, vz, z_std * z_std, p_zv, vz_std * vz_std))
             return self._est
         for sample in heights:
             latest = self._fuse(sample, t_s)
@@ -379,6 +376,7 @@ class AltitudeEkf:
             x, p = kf.x, kf.P
             latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
         p = kf.P
+        fdi = self.fdi
         if fdi.consistency.snapshot_due(t_s):
             fdi.after_step(t_s, kf.x.item(VZ), p.item(VZ, VZ), p.item(B3, B3), self._bad_accel or self._accel_missing)
         if fdi.changed:
@@ -476,47 +474,47 @@ class AltitudeEkf:
         """
         cfg = self.config
         kf = self._kf
-        src = sample.source
+        t_sample, src, z_m, sigma_m = sample
         st = self._health[src]
-        unbiased = src in UNBIASED_SOURCES
+        unbiased = st.unbiased
         fdi = self.fdi
+        verdict = fdi.states[src]
         # PX4: with bad vertical accel data a reference is not rejected but clipped to the gate.
         clip = unbiased and self._bad_accel
         # A passing sample is fused if its sensor is healthy, or becomes healthy with this pass, and the FDI
         # has not isolated it.
-        isolated = fdi.isolated(src)
+        isolated = verdict.code == ISOLATED
         fuse = not isolated and (
-            st.healthy or (st.pass_since is not None and t_s - st.pass_since >= cfg.recover_after_s)
+            st.healthy or (st.pass_since is not None and t_s - st.pass_since >= self._recover_after)
         )
-        r = sample.sigma_m**2
-        delay = t_s - sample.t_s
+        r = sigma_m**2
+        delay = t_s - t_sample
         # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the height
         # then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of now. Like PX4's
         # delayed fusion horizon, without storing past states; at a 2 m/s climb the RTK would otherwise
         # read 0.2 m low and fail its gate. None: a sample of now (the kernels' own rows).
-        h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if src == "baro" else 0.0, 0.0, 0.0]]) if (
+        h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if st.baro else 0.0, 0.0, 0.0]]) if (
             delay > 1e-9
         ) else None
-        if fuse and (src in self._readmit or (self._new_ref and src == self._active)):
+        if fuse and ((self._readmit and src in self._readmit) or (self._new_ref and src == self._active)):
             self._grow_for(sample, t_s, r, h)
         if h is not None:
             p = kf.P
             y, s, passed, uy, us, *latest = fuse_delayed(
-                kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, sample.z_m, r, self._gate2, clip, fuse
+                kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, z_m, r, self._gate2, clip, fuse
             )
         else:
             y, s, passed, uy, us, *latest = fuse_height(
-                kf.x, kf.P, kf.K, kf.work, src == "baro", sample.z_m, r, self._gate2, clip, fuse
+                kf.x, kf.P, kf.K, kf.work, st.baro, z_m, r, self._gate2, clip, fuse
             )
         nis = y * y / s
-        self._nis.append((t_s, self._index[src], nis))
-        was_isolated = isolated
-        fdi.observe(t_s, src, sample.z_m, sample.sigma_m, nis)
+        self._nis.append((t_s, st.index, nis))
+        fdi.observe(t_s, src, z_m, sigma_m, nis)
         if fdi.readmitted:
             self._readmit |= fdi.readmitted
             fdi.readmitted.clear()
-        if fdi.isolated(src):
-            if not was_isolated and unbiased and self._bad_accel:
+        if verdict.code == ISOLATED:
+            if not isolated and unbiased and self._bad_accel:
                 # The references disagreed because this one lies, not because the accelerometer does: the
                 # FDI's IMU track (on the b3 of before the flag) agrees with the others. Clear the flag.
                 self._bad_accel_until = t_s
@@ -537,7 +535,7 @@ class AltitudeEkf:
         if passed and fuse:
             kf.y, kf.S = uy, us
         self._ref.note(sample)
-        if unbiased and not fdi.blamed(src):
+        if unbiased and verdict.reason != BLAMED:  # (not isolated here)
             # Sources the FDI blames do not vote in the accelerometer check (a lying reference must not make
             # the accelerometer look bad).
             self._check.note(sample, y, s, t_s)

@@ -145,6 +145,7 @@ def ekf_step(
     k: np.ndarray,
     work: np.ndarray,
     imu: np.ndarray,
+    fdi_imu: np.ndarray,
     dt_f: float,
     dt: float,
     predict: bool,
@@ -153,15 +154,21 @@ def ekf_step(
     has_accel: bool,
     accel_up: float,
     r_accel: float,
-) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
-    """The start of one estimator step in place: predict, the at-rest updates, the accelerometer.
+    hold_b3: bool,
+) -> tuple[float, float, bool, float, float, float, float, float, float, float, float]:
+    """The start of one estimator step in place: predict, the at-rest updates, the accelerometer, and the
+    two IMU-only tracks.
 
     X is predicted over dt_f, the step F was built for (`AltitudeFilter.set_dt`). `imu` = [zs, vs, a] is
     the accelerometer check's IMU-only height, speed and held acceleration (`_AccelCheck`), dead-reckoned
     over the step's own dt, zs += vs·Δt + ½·a·Δt², vs += a·Δt, and then given the new
     bias-corrected reading a = accel_up − b3; it is re-anchored to the filter's z, vz when either is 1 m
-    (m/s) or more off. `work`: 3x6x6 scratch. Returns (dz, dv, re-anchored) for the check's stored
-    residuals, the last update's (y, S), and z, vz, az, σz, σvz for the estimate.
+    (m/s) or more off. `fdi_imu` = [z, v, a, b3] is the FDI's IMU-only track (`InertialConsistency.imu`),
+    dead-reckoned the same way on the acceleration of the step before and never re-anchored; with a new
+    reading its a = accel_up − b3 on the filter's b3 after this update, or, with `hold_b3` (the accelerometer
+    flagged bad: b3 then follows the references, and the track must stay independent of them), on the b3 it
+    held. `work`: 3x6x6 scratch. Returns (dz, dv, re-anchored) for the check's stored residuals, the last
+    update's (y, S), z, vz, az, σz, σvz for the estimate, and P[z, vz].
     """
     fp, ikh, pht = work[0], work[1], work[2][:, :1]
     y, s = math.nan, math.nan
@@ -182,7 +189,16 @@ def ekf_step(
             imu[0], imu[1], anchored = x[Z, 0], x[VZ, 0], True
         # Not gated: the accelerometer drives the prediction (az follows it within a few steps).
         y, s = _scalar_update(x, p, _H_ACCEL, pht, k, accel_up, r_accel, True, ikh, fp)
-    return dz, dv, anchored, y, s, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ])
+    if dt > 0.0:
+        fdi_imu[0] += fdi_imu[1] * dt + 0.5 * fdi_imu[2] * dt * dt
+        fdi_imu[1] += fdi_imu[2] * dt
+    if has_accel:
+        if not hold_b3:
+            fdi_imu[3] = x[B3, 0]
+        fdi_imu[2] = accel_up - fdi_imu[3]  # held until the next step
+    return (
+        dz, dv, anchored, y, s, x[Z, 0], x[VZ, 0], x[AZ, 0], math.sqrt(p[Z, Z]), math.sqrt(p[VZ, VZ]), p[Z, VZ]
+    )
 
 
 @kernel

@@ -31,6 +31,7 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
@@ -175,22 +176,37 @@ class InertialConsistency:
     def __init__(self, cfg: FdiConfig, bias_rw: dict[str, float]) -> None:
         self._cfg = cfg
         self._bias_rw = bias_rw  # source -> random walk (m/sqrt(s)) of a bias the residual may carry
-        self.z_imu = 0.0
-        self.v_imu = 0.0
+        # [z, v, a, b3]: the IMU-only height and speed, the bias-corrected vertical acceleration that drives them
+        # and the accelerometer bias it was corrected by; the altitude EKF's step kernel advances it in place
+        # (`ekf_core.ekf_step`), `propagate` does the same from Python.
+        self.imu = np.zeros(4)
         self.tracks: dict[str, _Track] = {}
         self._snaps: deque[_Snapshot] = deque(maxlen=max(2, round(cfg.horizon_s / cfg.snapshot_s) + 1))
         self._last_snap = -math.inf
 
+    @property
+    def z_imu(self) -> float:
+        """m, the IMU-only height."""
+        return self.imu.item(0)
+
+    @property
+    def v_imu(self) -> float:
+        """m/s, the IMU-only vertical speed."""
+        return self.imu.item(1)
+
     def reset(self, z0: float) -> None:
-        self.z_imu, self.v_imu = z0, 0.0
+        self.imu[:] = (z0, 0.0, 0.0, 0.0)
         self.tracks.clear()
         self._snaps.clear()
         self._last_snap = -math.inf
 
     def propagate(self, dt: float, accel_mps2: float) -> None:
-        """Dead-reckon the IMU-only height with the bias-corrected vertical acceleration over dt."""
-        self.z_imu += self.v_imu * dt + 0.5 * accel_mps2 * dt * dt
-        self.v_imu += accel_mps2 * dt
+        """Dead-reckon the IMU-only height with the bias-corrected vertical acceleration over dt:
+        z += v·Δt + ½·a·Δt², v += a·Δt."""
+        imu = self.imu
+        z, v = imu.item(0), imu.item(1)
+        imu[0] = z + (v * dt + 0.5 * accel_mps2 * dt * dt)
+        imu[1] = v + accel_mps2 * dt
 
     def add(self, source: str, t_s: float, z_m: float, sigma_m: float) -> _Track:
         """Smooth the new residual of `source`: the median of its residuals over the last `smooth_s`.
