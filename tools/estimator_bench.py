@@ -2,7 +2,8 @@
 
 Flies a scenario once and records what every altitude estimator was given (its reset height, each
 `step(t, accel_up, heights)` and the EKF's `set_accel_stuck` calls), then replays that stream into a fresh
-estimator of the same settings `--repeats` times and prints the min time per step, with the CPU model (speed is
+estimator of the same settings `--repeats` times and prints the min CPU time (process time: a busy machine
+preempting the process does not count) per step, with the CPU model (speed is
 comparable only on one machine, at one load). The digest of the replayed estimates (and of the EKF's track,
 innovations and events) is printed too: a refactor that must not change numbers keeps it.
 
@@ -60,13 +61,13 @@ def replay(cls: type, config: object, z0: float, calls: list[Call]) -> tuple[flo
     step: Callable = est.step
     stuck = getattr(est, "set_accel_stuck", None)
     results = []
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for kind, args in calls:
         if kind == "step":
             results.append(step(*args))
         else:
             stuck(*args)
-    elapsed = time.perf_counter() - t0
+    elapsed = time.process_time() - t0
     h = hashlib.sha256(repr([(*r[:7], sorted(r.health.items())) for r in results]).encode())
     if hasattr(est, "record_into"):
         log = SimpleNamespace()  # what record_into fills

@@ -74,6 +74,7 @@ class AccelCheck:
 
     def __init__(self, cfg: EkfConfig) -> None:
         self._cfg = cfg
+        self._window_s, self._min_s = cfg.accel_check_window_s, cfg.accel_check_min_s  # frozen: read once
         self._runs = {s: _Run() for s in sorted(UNBIASED_SOURCES)}  # sorted: an order fixed in any process
         self._last_t: dict[str, float] = {}
         self.ready: set[str] = set()  # sources whose run is long and far out enough to be fitted (`detect`)
@@ -98,25 +99,24 @@ class AccelCheck:
 
     def note(self, sample: HeightSample, y: float, s: float, t_s: float) -> None:
         """Record an unbiased sample with its innovation y (variance s) against the filter."""
-        run = self._runs[sample.source]
+        _, source, z_m, sigma_m = sample
+        run = self._runs[source]
         sign = 1.0 if y >= 0.0 else -1.0
         if sign != run.sign:
             run.restart(sign)
-        run.t.append(t_s)
-        run.r.append(sample.z_m - self.imu.item(0))
-        run.w.append(1.0 / sample.sigma_m**2)
-        while run.t[0] < t_s - self._cfg.accel_check_window_s:
-            del run.t[0], run.r[0], run.w[0]
+        times = run.t
+        times.append(t_s)
+        run.r.append(z_m - self.imu.item(0))
+        run.w.append(1.0 / sigma_m**2)
+        start = t_s - self._window_s
+        while times[0] < start:
+            del times[0], run.r[0], run.w[0]
         run.y, run.s = y, s
-        self._last_t[sample.source] = t_s
-        if (
-            len(run.t) >= _MIN_RUN_SAMPLES
-            and t_s - run.t[0] >= self._cfg.accel_check_min_s
-            and y * y >= _CHECK_NU**2 * s
-        ):
-            self.ready.add(sample.source)
+        self._last_t[source] = t_s
+        if len(times) >= _MIN_RUN_SAMPLES and t_s - times[0] >= self._min_s and y * y >= _CHECK_NU**2 * s:
+            self.ready.add(source)
         else:
-            self.ready.discard(sample.source)
+            self.ready.discard(source)
 
     def detect(self, t_s: float) -> tuple[list[str], _Fit] | None:
         """The sources whose residuals share one significant curvature, and the best fit; or None.

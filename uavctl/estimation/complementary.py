@@ -63,7 +63,10 @@ class ComplementaryFilter:
         self._align_acc = [0.0, 0]  # sum, count
         self._align_z = [0.0, 0]
         self._ref.clear()
-        self._est = AltitudeEstimate(0.0, z0, 0.0, 0.0, math.nan, math.nan, "none", dict(_ALL_HEALTHY))
+        # the health of every estimate, with and without accelerometer data (fresh dicts per reset; an estimate
+        # holds one of them, as the EKF's hold its health until it changes)
+        self._healthy, self._no_accel = dict(_ALL_HEALTHY), dict(_NO_ACCEL)
+        self._est = AltitudeEstimate(0.0, z0, 0.0, 0.0, math.nan, math.nan, "none", self._healthy)
 
     def estimate(self) -> AltitudeEstimate:
         """The latest estimate (at z0 before the first step)."""
@@ -73,14 +76,16 @@ class ComplementaryFilter:
         """Integrate the acceleration to t_s, then correct with the active source's latest height."""
         source, new_ref = self._ref.newest_of_active(t_s, heights)
 
-        if self._t is None:
+        t_last = self._t
+        if t_last is None:
             self._align_until = t_s + self.config.align_s if self.config.align_s > 0.0 else None
             dt = 0.0
         else:
-            dt = t_s - self._t
+            dt = t_s - t_last
             dt = 0.0 if dt < 0.0 else dt  # max(dt, 0.0), NaN and -0.0 included
         self._t = t_s
-        acc = accel_up_mps2 if accel_up_mps2 is not None else 0.0
+        has_accel = accel_up_mps2 is not None
+        acc = accel_up_mps2 if has_accel else 0.0
 
         if self._align_until is not None:
             if t_s <= self._align_until:
@@ -91,7 +96,7 @@ class ComplementaryFilter:
         # AP_InertialNav::update: velocity increase from the corrected acceleration, then the
         # trapezoidal height step (on locals: this runs at the estimator rate).
         acc_corr, vel, pos_corr = self._acc_corr, self._vel, self._pos_corr
-        dv = (acc + acc_corr) * dt if accel_up_mps2 is not None else acc_corr * dt
+        dv = (acc + acc_corr) * dt if has_accel else acc_corr * dt
         pos_base = self._pos_base + (vel + 0.5 * dv) * dt
         vel += dv
         # The height error is refreshed when the reference delivers and held in between (as the
@@ -105,11 +110,11 @@ class ComplementaryFilter:
         vel += e * self._k2 * dt
         pos_corr += e * self._k1 * dt
         self._acc_corr, self._vel, self._pos_corr, self._pos_base = acc_corr, vel, pos_corr, pos_base
-        self._est = AltitudeEstimate(
+        self._est = est = AltitudeEstimate(
             t_s, pos_base + pos_corr, vel, acc + acc_corr, math.nan, math.nan, source,
-            dict(_ALL_HEALTHY if accel_up_mps2 is not None else _NO_ACCEL),
+            self._healthy if has_accel else self._no_accel,
         )
-        return self._est
+        return est
 
     def _align(
         self, t_s: float, accel_up: float | None, new_ref: HeightSample | None, source: HeightSource
@@ -123,7 +128,7 @@ class ComplementaryFilter:
             self._align_z[0] += new_ref.z_m
             self._align_z[1] += 1
         z = self._align_z[0] / self._align_z[1] if self._align_z[1] else self._pos_base
-        return AltitudeEstimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, dict(_ALL_HEALTHY))
+        return AltitudeEstimate(t_s, z, 0.0, 0.0, math.nan, math.nan, source, self._healthy)
 
     def _end_alignment(self) -> None:
         """Start the filter from the alignment averages: bias-corrected accelerometer, mean height."""

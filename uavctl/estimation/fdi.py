@@ -175,7 +175,10 @@ class InertialConsistency:
 
     def __init__(self, cfg: FdiConfig, bias_rw: dict[str, float]) -> None:
         self._cfg = cfg
-        self._bias_rw = bias_rw  # source -> random walk (m/sqrt(s)) of a bias the residual may carry
+        # source -> the squared random walk (m^2/s) of a bias the residual may carry
+        self._bias_rw2 = {source: rw**2 for source, rw in bias_rw.items()}
+        self._smooth_s, self._horizon_s = cfg.smooth_s, cfg.horizon_s  # the config is frozen: read once
+        self._accel_floor2 = cfg.accel_floor_mps2**2
         # [z, v, a, b3]: the IMU-only height and speed, the bias-corrected vertical acceleration that drives them
         # and the accelerometer bias it was corrected by; the altitude EKF's step kernel advances it in place
         # (`ekf_core.ekf_step`), `propagate` does the same from Python.
@@ -219,8 +222,9 @@ class InertialConsistency:
             tr = self.tracks[source] = _Track()
         times, window = tr.times, tr.window
         times.append(t_s)
-        window.append(z_m - self.z_imu)
-        while times[0] < t_s - self._cfg.smooth_s:
+        window.append(z_m - self.imu.item(0))
+        start = t_s - self._smooth_s
+        while times[0] < start:
             times.popleft()
             window.popleft()
         v = sorted(window)
@@ -235,24 +239,28 @@ class InertialConsistency:
         tr = self.tracks.get(source)
         if tr is None or len(tr.window) < _MIN_SAMPLES:
             return None
+        return self._test(tr, source, t_s)
+
+    def _test(self, tr: _Track, source: str, t_s: float) -> float | None:
+        """`test` of the track `tr` of `source` (which holds enough samples); sets its d and var_noise."""
         # The newest snapshot at least horizon_s old that holds the source, else the oldest that does: while
         # the sources agree that is horizon_s back; when snapshots stop (a source suspect) it stays put.
         snap = None
+        old = t_s - self._horizon_s
         for sn in self._snaps:
-            if source in sn.r and (snap is None or sn.t <= t_s - self._cfg.horizon_s):
+            if source in sn.r and (snap is None or sn.t <= old):
                 snap = sn
         if snap is None:
             return None
-        base = snap.r[source]
+        base_r, base_var = snap.r[source]
         tau = t_s - snap.t
-        cfg = self._cfg
         # The IMU track's error since the snapshot: its speed then (known to the filter's σvz) and the
         # acceleration error (σb3) integrated twice.
-        d = (tr.r - base[0]) - (snap.v_filter - snap.v_imu) * tau
-        var_b3 = max(snap.var_b3, cfg.accel_floor_mps2**2)
+        d = (tr.r - base_r) - (snap.v_filter - snap.v_imu) * tau
+        var_b3 = max(snap.var_b3, self._accel_floor2)
         tr.d = d
-        tr.var_noise = tr.var + base[1] + self._bias_rw.get(source, 0.0) ** 2 * tau
-        var = tr.var_noise + snap.var_v * tau * tau + var_b3 * (0.5 * tau * tau) ** 2
+        tr.var_noise = var_noise = tr.var + base_var + self._bias_rw2.get(source, 0.0) * tau
+        var = var_noise + snap.var_v * tau * tau + var_b3 * (0.5 * tau * tau) ** 2
         return d * d / var
 
     def sample_test(self, source: str, t_s: float, z_m: float, sigma_m: float) -> float | None:
@@ -261,8 +269,8 @@ class InertialConsistency:
         if tr is None:
             return None
         saved = tr.r, tr.var, tr.d, tr.var_noise
-        tr.r, tr.var = z_m - self.z_imu, sigma_m * sigma_m
-        q = self.test(source, t_s)
+        tr.r, tr.var = z_m - self.imu.item(0), sigma_m * sigma_m
+        q = self._test(tr, source, t_s) if len(tr.window) >= _MIN_SAMPLES else None
         tr.r, tr.var, tr.d, tr.var_noise = saved
         return q
 
@@ -295,6 +303,9 @@ class HeightFdi:
         self._sources = sources
         self._timeout = timeout_s
         self._baro_rw = baro_bias_rw
+        # the config is frozen: its squares and timings read once
+        self._gate2, self._suspect2 = cfg.gate_sigma**2, cfg.suspect_sigma**2
+        self._recover_after, self._isolate_after = cfg.recover_after_s, cfg.isolate_after_s
         self.consistency = InertialConsistency(cfg, {"baro": baro_bias_rw})
         self.reset(0.0)
 
@@ -323,12 +334,12 @@ class HeightFdi:
     def sample_agrees(self, source: str, t_s: float, z_m: float, sigma_m: float) -> bool:
         """True if this raw sample passes the inertial test (the source vouched for, and not an outlier)."""
         q = self.consistency.sample_test(source, t_s, z_m, sigma_m)
-        return q is not None and q <= self.cfg.gate_sigma**2
+        return q is not None and q <= self._gate2
 
     def vouches(self, source: str) -> bool:
         """True if the source passes the inertial test now (it agrees with the consensus)."""
         q = self._q.get(source)
-        return q is not None and q <= self.cfg.gate_sigma**2
+        return q is not None and q <= self._gate2
 
     def _set(self, source: str, code: int, reason: str) -> None:
         st = self.states[source]
@@ -338,14 +349,12 @@ class HeightFdi:
 
     def observe(self, t_s: float, source: str, z_m: float, sigma_m: float, nis: float) -> None:
         """Run the detectors on one sample of `source` (nis: its y²/S against the filter)."""
-        cfg = self.cfg
         con = self.consistency
-        stuck = self._stuck[source].update(t_s, z_m, sigma_m, con.z_imu)
+        stuck = self._stuck[source].update(t_s, z_m, sigma_m, con.imu.item(0))
         tr = con.add(source, t_s, z_m, sigma_m)
-        q = self._q[source] = con.test(source, t_s)
+        q = self._q[source] = con._test(tr, source, t_s) if len(tr.window) >= _MIN_SAMPLES else None
         nis_bad = self._nis[source].update(nis) if math.isfinite(nis) else False
-        departing = q is not None and q > cfg.gate_sigma**2
-        st = self.states[source]
+        departing = q is not None and q > self._gate2
         if stuck:
             tr.departing_since, tr.consistent_since = None, None
             self._set(source, ISOLATED, "stuck")
@@ -358,29 +367,30 @@ class HeightFdi:
             tr.departing_since = None
             if tr.consistent_since is None:
                 tr.consistent_since = t_s
+        st = self.states[source]
         if st.code == ISOLATED:
-            if not departing and q is not None and t_s - tr.consistent_since >= cfg.recover_after_s:
+            if not departing and q is not None and t_s - tr.consistent_since >= self._recover_after:
                 self._set(source, HEALTHY, "")
                 self.readmitted.add(source)
             return
         if departing:
             # The consensus this source disagrees with: sources that pass the test now and changed
             # differently from it (if they changed alike, the IMU track is what is off).
-            gate2 = cfg.gate_sigma**2
+            gate2 = self._gate2
             agree = [o for o in self._fresh(t_s) if o != source and self.vouches(o) and con.differ(source, o, gate2)]
             if agree:
-                if t_s - tr.departing_since >= cfg.isolate_after_s:
+                if t_s - tr.departing_since >= self._isolate_after:
                     self._set(source, ISOLATED, f"departs from inertial and {'+'.join(agree)}")
                 else:
                     self._set(source, SUSPECT, BLAMED)
                 return
             self._set(source, SUSPECT, "departs from inertial with the other sources")
             return
-        if q is not None and q > cfg.suspect_sigma**2:
+        if q is not None and q > self._suspect2:
             self._set(source, SUSPECT, "drifting from inertial")
         elif nis_bad:
             self._set(source, SUSPECT, "windowed NIS")
-        else:
+        elif st.code != HEALTHY or st.reason:
             self._set(source, HEALTHY, "")
 
     def _fresh(self, t_s: float) -> list[str]:

@@ -114,17 +114,12 @@ class ReferenceSelector:
         self._last_t[sample.source] = sample.t_s
         self._last_z[sample.source] = sample.z_m
 
-    def available(self, source: str, t_s: float) -> bool:
-        """True if `source` delivered within the timeout (and, for the ultrasonic, reads low enough)."""
-        last = self._last_t.get(source)
-        if last is None or t_s - last > self._timeout:
-            return False
-        return source != "ultrasonic" or self._last_z[source] <= self._us_max
-
     def newest_of_active(self, t_s: float, heights: Sequence[HeightSample]) -> tuple[HeightSource, HeightSample | None]:
         """Note `heights`, then return the active source and its newest sample among them (if any)."""
-        for sample in heights:
-            self.note(sample)
+        last_t, last_z = self._last_t, self._last_z
+        for t, source, z, _ in heights:  # note(sample)
+            last_t[source] = t
+            last_z[source] = z
         source = self.active(t_s)
         for sample in reversed(heights):
             if sample.source == source:
@@ -132,8 +127,17 @@ class ReferenceSelector:
         return source, None
 
     def active(self, t_s: float, healthy: dict[str, bool] | None = None) -> HeightSource:
-        """The highest-priority available (and healthy, if `healthy` is given) source, or "none"."""
+        """The highest-priority available (and healthy, if `healthy` is given) source, or "none".
+
+        A source is available if it delivered within the timeout and, for the ultrasonic, reads low enough.
+        """
+        last_t, timeout = self._last_t, self._timeout
         for source in SOURCE_PRIORITY:
-            if self.available(source, t_s) and (healthy is None or healthy[source]):
+            last = last_t.get(source)
+            if last is None or t_s - last > timeout:
+                continue
+            if source == "ultrasonic" and not self._last_z[source] <= self._us_max:
+                continue
+            if healthy is None or healthy[source]:
                 return source
         return "none"

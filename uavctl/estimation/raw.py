@@ -47,7 +47,8 @@ class RawHeight:
         self._vz_std = math.nan
         self._last: HeightSample | None = None
         self._ref.clear()
-        self._est = AltitudeEstimate(0.0, z0, 0.0, 0.0, math.nan, math.nan, "none", dict(_ALL_HEALTHY))
+        self._healthy = dict(_ALL_HEALTHY)  # every estimate's health (a fresh dict per reset)
+        self._est = AltitudeEstimate(0.0, z0, 0.0, 0.0, math.nan, math.nan, "none", self._healthy)
 
     def estimate(self) -> AltitudeEstimate:
         """The latest estimate (at z0 before the first step)."""
@@ -65,7 +66,7 @@ class RawHeight:
             self._z, self._z_std, self._last = new.z_m, new.sigma_m, new
         if accel_up_mps2 is not None:
             self._az = accel_up_mps2
-        self._est = AltitudeEstimate(
-            t_s, self._z, self._vz, self._az, self._z_std, self._vz_std, source, dict(_ALL_HEALTHY)
+        self._est = est = AltitudeEstimate(
+            t_s, self._z, self._vz, self._az, self._z_std, self._vz_std, source, self._healthy
         )
-        return self._est
+        return est
