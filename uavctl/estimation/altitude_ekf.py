@@ -58,6 +58,8 @@ from uavctl.estimation.ekf_core import (
     B3,
     H_BARO,
     H_HEIGHT,
+    IMU_CHECK,
+    IMU_FDI,
     VZ,
     Z,
     altitude_filter,
@@ -150,6 +152,11 @@ class EkfConfig(Strict):
     variance is grown until its innovation is this many sigma, and it is fused; (0, 100]."""
 
 
+def _q_index(b1_observable: bool, bad_accel: bool) -> int:
+    """Which of the four process-noise variants (`AltitudeEkf._set_dt`) a step uses."""
+    return 2 * b1_observable + bad_accel
+
+
 @dataclass(slots=True)
 class _Health:
     """Gate bookkeeping of one sensor, with its fixed traits (looked up once per sample)."""
@@ -179,19 +186,23 @@ class AltitudeEkf:
         self._r_zupt = cfg.zupt_sigma_mps**2
         self._gate2 = cfg.gate_sigma**2
         self._timeout = cfg.reference.source_timeout_s
-        self._q_dt = -1.0
-        self._q: dict[tuple[bool, bool], np.ndarray] = {}
+        self._q_dt = -1.0  # s, the step F and the Q variants were built for (`_set_dt`)
+        self._q_views = list(self._kf.q_variants())
         self._check = AccelCheck(cfg)
         self._recover_after = cfg.recover_after_s
         self.fdi = HeightFdi(cfg.fdi, SOURCE_PRIORITY, self._timeout, cfg.baro_bias_rw)
+        # the two IMU-only tracks live in the filter's buffer, which the step kernel advances (ekf_core's layout)
+        mem = self._kf.mem
+        self._check.imu = mem[IMU_CHECK : IMU_CHECK + 3]
+        self.fdi.consistency.imu = mem[IMU_FDI : IMU_FDI + 4]
         self.reset(0.0)
 
     def reset(self, z0: float) -> None:
         """Start again at height z0 (m), at rest; the at-rest alignment runs for `align_s`."""
         cfg = self.config
         kf = self._kf
-        kf.x = np.array([[z0], [0.0], [0.0], [0.0], [0.0], [0.0]])
-        kf.P = np.diag(
+        kf.x[:, 0] = (z0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        kf.P[...] = np.diag(
             [
                 cfg.init_z_std_m**2,
                 cfg.init_vz_std_mps**2,
@@ -289,32 +300,31 @@ class AltitudeEkf:
         """The 6x6 state covariance (a copy)."""
         return self._kf.P.copy()
 
-    def _process_noise(self, dt: float, b1_observable: bool, bad_accel: bool) -> np.ndarray:
-        """Eq. 21's Q for one step: white jerk into [z, vz, az], random walks of b1 (if observable) and b3
-        (inflated while the accelerometer is flagged bad).
-
-        The four variants are cached for the last dt (the estimator runs at a fixed rate).
-        """
-        if abs(dt - self._q_dt) > 1e-9:
-            cfg = self.config
-            q = np.zeros((6, 6))
-            # Discrete white-jerk noise on the constant-acceleration triple (integrated jerk PSD).
-            q[:3, :3] = cfg.jerk_psd * np.array(
-                [
-                    [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
-                    [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
-                    [dt**3 / 6.0, dt**2 / 2.0, dt],
-                ]
-            )
-            # b2: no random walk (unobservable)
-            for learn in (False, True):
-                for bad in (False, True):
-                    qv = q.copy()
-                    qv[B1, B1] = cfg.baro_bias_rw**2 * dt if learn else 0.0
-                    qv[B3, B3] = (cfg.bad_accel_bias_rw if bad else cfg.accel_bias_rw) ** 2 * dt
-                    self._q[learn, bad] = qv
-            self._q_dt = dt
-        return self._q[b1_observable, bad_accel]
+    def _set_dt(self, dt: float) -> None:
+        """Build F for a step of dt (`AltitudeFilter.set_dt`) and eq. 21's Q in its four variants, which
+        `ekf_step` picks from (`_q_index`): white jerk into [z, vz, az], random walks of b1 (if observable)
+        and b3 (inflated while the accelerometer is flagged bad). Called when dt changes (rarely: the
+        estimator runs at a fixed rate)."""
+        cfg = self.config
+        q = np.zeros((6, 6))
+        # Discrete white-jerk noise on the constant-acceleration triple (integrated jerk PSD).
+        q[:3, :3] = cfg.jerk_psd * np.array(
+            [
+                [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
+                [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
+                [dt**3 / 6.0, dt**2 / 2.0, dt],
+            ]
+        )
+        # b2: no random walk (unobservable)
+        variants = self._kf.q_variants()
+        for learn in (False, True):
+            for bad in (False, True):
+                qv = variants[_q_index(learn, bad)]
+                qv[...] = q
+                qv[B1, B1] = cfg.baro_bias_rw**2 * dt if learn else 0.0
+                qv[B3, B3] = (cfg.bad_accel_bias_rw if bad else cfg.accel_bias_rw) ** 2 * dt
+        self._kf.set_dt(dt, variants[0])
+        self._q_dt = dt
 
     def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Predict to t_s, fuse the mean accelerometer reading and each height sample, report."""
@@ -322,14 +332,16 @@ class AltitudeEkf:
         bad_accel = t_s < self._bad_accel_until
         if bad_accel != self._bad_accel:
             self._bad_accel, self._health_now = bad_accel, None
-        predict, dt = False, 0.0
+        predict, dt, q_index = False, 0.0, 0
         if self._t is None:
             cfg = self.config
             self._align_until = t_s + cfg.align_s if cfg.align_s > 0.0 else None
         elif t_s > self._t:
             dt = t_s - self._t
-            b1_observable = t_s - self._last_unbiased <= self._timeout
-            kf.set_dt(dt, self._process_noise(dt, b1_observable, bad_accel))
+            if abs(dt - self._q_dt) > 1e-9:
+                self._set_dt(dt)
+            q_index = _q_index(t_s - self._last_unbiased <= self._timeout, bad_accel)  # b1 observable?
+            kf.Q = self._q_views[q_index]
             predict = True
         self._t = t_s
         zupt = False
@@ -343,14 +355,8 @@ class AltitudeEkf:
         if missing != self._accel_missing:
             self._accel_missing, self._health_now = missing, None
         dz, dv, anchored, y, s, z, vz, az, z_std, vz_std, p_zv = ekf_step(
-            kf.x,
-            kf.P,
-            kf.F,
-            kf.Q,
-            kf.K,
-            kf.work,
-            self._check.imu,
-            self.fdi.consistency.imu,
+            kf.mem,
+            q_index,
             kf.dt,
             dt,
             predict,
@@ -425,13 +431,12 @@ class AltitudeEkf:
         inflated = not self._bad_accel
         if not self._bad_accel:
             kf = self._kf
-            p = kf.P.copy()
+            p = kf.P
             # The reference's height and speed now are the IMU-only ones plus c0 and c1.
             zs, vs, _ = self._check.imu.tolist()
             p[Z, Z] += (zs + fit.c0 - kf.x.item(Z)) ** 2
             p[VZ, VZ] += (vs + fit.c1 - kf.x.item(VZ)) ** 2
             p[B3, B3] += fit.a**2
-            kf.P = p
             for src in sources:
                 st = self._health[src]
                 st.healthy, st.fail_since = True, None
@@ -500,13 +505,9 @@ class AltitudeEkf:
             self._grow_for(sample, t_s, r, h)
         if h is not None:
             p = kf.P
-            y, s, passed, uy, us, *latest = fuse_delayed(
-                kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, z_m, r, self._gate2, clip, fuse
-            )
+            y, s, passed, uy, us, *latest = fuse_delayed(kf.mem, h, h @ p, p @ h.T, z_m, r, self._gate2, clip, fuse)
         else:
-            y, s, passed, uy, us, *latest = fuse_height(
-                kf.x, kf.P, kf.K, kf.work, st.baro, z_m, r, self._gate2, clip, fuse
-            )
+            y, s, passed, uy, us, *latest = fuse_height(kf.mem, st.baro, z_m, r, self._gate2, clip, fuse)
         nis = y * y / s
         self._nis.append((t_s, st.index, nis))
         fdi.observe(t_s, src, z_m, sigma_m, nis)
@@ -525,9 +526,7 @@ class AltitudeEkf:
         if not passed and fuse and unbiased and self._trusted(sample, t_s):
             # The source agrees with the consensus (or, new, with another source) but not with the filter:
             # the filter is off, not the source. Grow z's variance instead of rejecting it.
-            p = kf.P.copy()
-            p[Z, Z] += max(y * y / cfg.trust_sigma**2 - s, 0.0)
-            kf.P = p
+            kf.P[Z, Z] += max(y * y / cfg.trust_sigma**2 - s, 0.0)
             kf.update_scalar(sample.z_m, H_HEIGHT if h is None else h, r)
             uy, us, passed = kf.y, kf.S, True
             x, p = kf.x, kf.P
@@ -571,9 +570,7 @@ class AltitudeEkf:
         """
         kf = self._kf
         y = sample.z_m - (h @ kf.x).item()
-        p = kf.P.copy()
-        p[Z, Z] += y * y
-        kf.P = p
+        kf.P[Z, Z] += y * y
         kf.update_scalar(sample.z_m, h, r)
 
     def _trusted(self, sample: HeightSample, t_s: float) -> bool:
@@ -618,10 +615,8 @@ class AltitudeEkf:
         # Only a sample the FDI's inertial test finds consistent may grow P (the first sample of a new
         # reference can be an outlier: the barometer under jamming spikes by metres).
         if y * y > k2 * s and self.fdi.sample_agrees(src, t_s, sample.z_m, sample.sigma_m):
-            p = kf.P.copy()
             # A readmitted barometer may carry a new bias: b1 takes it if an unbiased reference makes b1
             # observable; otherwise (and for a new reference) the filter's height is what is off.
             b1_observable = t_s - self._last_unbiased <= self._timeout
             i = B1 if src == "baro" and readmitted and b1_observable else Z
-            p[i, i] += y * y / k2 - s
-            kf.P = p
+            kf.P[i, i] += y * y / k2 - s

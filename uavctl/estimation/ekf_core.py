@@ -30,6 +30,19 @@ _H_AZ = np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]])
 # The rows of zeros and ones, whose products the kernels below compute exactly.
 _UNIT_ROWS = frozenset(map(id, (_H_ACCEL, H_BARO, H_HEIGHT, _H_VZ, _H_AZ)))
 
+# The filter's arrays are views into one float64 buffer, `AltitudeFilter.mem`, so that a step is one kernel call on
+# one array (numba's dispatch costs about 0.1 µs per array argument), and N filters could be the rows of one
+# (N, MEM_SIZE) array. Offsets are multiples of 8 (64 bytes).
+_X = 0  # x, 6x1
+_P = 8  # P, 6x6
+_F = 48  # F, 6x6
+_Q = 88  # the altitude EKF's four Q variants for the current step (`AltitudeEkf._set_dt`), 4x6x6
+_K = 232  # K, 6x1
+_WORK = 240  # the kernels' 3x6x6 scratch
+IMU_CHECK = 352  # [zs, vs, a]: the accelerometer check's IMU-only track (`AccelCheck.imu`)
+IMU_FDI = 360  # [z, v, a, b3]: the FDI's IMU-only track (`InertialConsistency.imu`)
+MEM_SIZE = 368
+
 # The covariance maths below reproduces numpy's products bit for bit. numpy hands a 6x6 matrix product to
 # OpenBLAS's dgemm, whose kernel sums each entry as acc = 0; acc = fma(a[i, k], b[k, j], acc) for k = 0..5
 # (checked against numpy on random matrices); a (1x6)·(6x1) product goes to ddot, which sums the same way.
@@ -137,15 +150,20 @@ def _scalar_update(
 
 
 @kernel
+def _views(mem: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """x, P, K and the scratch of the buffer `mem` (the layout above)."""
+    return (
+        mem[_X : _X + 6].reshape((6, 1)),
+        mem[_P : _P + 36].reshape((6, 6)),
+        mem[_K : _K + 6].reshape((6, 1)),
+        mem[_WORK : _WORK + 108].reshape((3, 6, 6)),
+    )
+
+
+@kernel
 def ekf_step(
-    x: np.ndarray,
-    p: np.ndarray,
-    f: np.ndarray,
-    q: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    imu: np.ndarray,
-    fdi_imu: np.ndarray,
+    mem: np.ndarray,
+    q_index: int,
     dt_f: float,
     dt: float,
     predict: bool,
@@ -156,20 +174,25 @@ def ekf_step(
     r_accel: float,
     hold_b3: bool,
 ) -> tuple[float, float, bool, float, float, float, float, float, float, float, float]:
-    """The start of one estimator step in place: predict, the at-rest updates, the accelerometer, and the
-    two IMU-only tracks.
+    """The start of one estimator step in place on the filter's buffer `mem`: predict, the at-rest updates, the
+    accelerometer, and the two IMU-only tracks.
 
-    X is predicted over dt_f, the step F was built for (`AltitudeFilter.set_dt`). `imu` = [zs, vs, a] is
-    the accelerometer check's IMU-only height, speed and held acceleration (`_AccelCheck`), dead-reckoned
-    over the step's own dt, zs += vs·Δt + ½·a·Δt², vs += a·Δt, and then given the new
+    X is predicted over dt_f, the step F was built for (`AltitudeFilter.set_dt`), with the Q variant `q_index`.
+    `imu` = [zs, vs, a] is the accelerometer check's IMU-only height, speed and held acceleration (`AccelCheck`),
+    dead-reckoned over the step's own dt, zs += vs·Δt + ½·a·Δt², vs += a·Δt, and then given the new
     bias-corrected reading a = accel_up − b3; it is re-anchored to the filter's z, vz when either is 1 m
     (m/s) or more off. `fdi_imu` = [z, v, a, b3] is the FDI's IMU-only track (`InertialConsistency.imu`),
     dead-reckoned the same way on the acceleration of the step before and never re-anchored; with a new
     reading its a = accel_up − b3 on the filter's b3 after this update, or, with `hold_b3` (the accelerometer
     flagged bad: b3 then follows the references, and the track must stay independent of them), on the b3 it
-    held. `work`: 3x6x6 scratch. Returns (dz, dv, re-anchored) for the check's stored residuals, the last
-    update's (y, S), z, vz, az, σz, σvz for the estimate, and P[z, vz].
+    held. Returns (dz, dv, re-anchored) for the check's stored residuals, the last update's (y, S), z, vz, az,
+    σz, σvz for the estimate, and P[z, vz].
     """
+    x, p, k, work = _views(mem)
+    f = mem[_F : _F + 36].reshape((6, 6))
+    q = mem[_Q + 36 * q_index : _Q + 36 * (q_index + 1)].reshape((6, 6))
+    imu = mem[IMU_CHECK : IMU_CHECK + 3]
+    fdi_imu = mem[IMU_FDI : IMU_FDI + 4]
     fp, ikh, pht = work[0], work[1], work[2][:, :1]
     y, s = math.nan, math.nan
     if predict:
@@ -238,19 +261,12 @@ def _gated_update(
 
 @kernel
 def fuse_height(
-    x: np.ndarray,
-    p: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
-    baro: bool,
-    z: float,
-    r: float,
-    gate2: float,
-    clip: bool,
-    fuse: bool,
+    mem: np.ndarray, baro: bool, z: float, r: float, gate2: float, clip: bool, fuse: bool
 ) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
-    """`_gated_update` of an undelayed sample, whose row h (the baro's or the references') is of zeros
-    and ones; returns its innovation (y, S) = (z − h·x, h·P·hᵀ + r) and `_gated_update`'s values."""
+    """`_gated_update` of an undelayed sample on the filter's buffer `mem`, whose row h (the baro's or the
+    references') is of zeros and ones; returns its innovation (y, S) = (z − h·x, h·P·hᵀ + r) and
+    `_gated_update`'s values."""
+    x, p, k, work = _views(mem)
     h = H_BARO if baro else H_HEIGHT
     y, s = _innovation(x, p, h, z, r)
     passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
@@ -261,10 +277,7 @@ def fuse_height(
 
 @kernel
 def fuse_delayed(
-    x: np.ndarray,
-    p: np.ndarray,
-    k: np.ndarray,
-    work: np.ndarray,
+    mem: np.ndarray,
     h: np.ndarray,
     hp: np.ndarray,
     pht: np.ndarray,
@@ -276,6 +289,7 @@ def fuse_delayed(
 ) -> tuple[float, float, bool, float, float, float, float, float, float, float]:
     """`fuse_height` for a delayed sample's general row h, given numpy's h·P and P·hᵀ (gemv, whose
     summation order the kernels do not reproduce); y = z − h·x and S = (h·P)·hᵀ + r sum as ddot does."""
+    x, p, k, work = _views(mem)
     y = z - _dot(h, x)
     s = _dot(hp, h.T) + r
     passed, uy, us, zz, vz, az, z_std, vz_std = _gated_update(
@@ -301,8 +315,20 @@ def altitude_filter() -> type:
         def __init__(self) -> None:
             super().__init__(dim_x=6, dim_z=1)
             self.dt = -1.0  # s, the step F was built for
-            self.work = np.zeros((3, 6, 6))  # scratch of the kernels, and views of it
+            # x, P, F, K and the kernels' scratch as views into one buffer (its layout: the offsets above)
+            self.mem = mem = np.zeros(MEM_SIZE)
+            self.x = mem[_X : _X + 6].reshape(6, 1)
+            self.P = mem[_P : _P + 36].reshape(6, 6)
+            self.F = mem[_F : _F + 36].reshape(6, 6)
+            self.K = mem[_K : _K + 6].reshape(6, 1)
+            self.work = mem[_WORK : _WORK + 108].reshape(3, 6, 6)
+            self.P[...] = np.eye(6)  # filterpy's defaults
+            self.F[...] = np.eye(6)
             self._fp, self._ikh, self._pht = self.work[0], self.work[1], self.work[2][:, :1]
+
+        def q_variants(self) -> np.ndarray:
+            """The 4x6x6 view of the buffer's Q variants that `ekf_step` picks from."""
+            return self.mem[_Q : _Q + 144].reshape(4, 6, 6)
 
         @staticmethod
         def f(x: np.ndarray) -> np.ndarray:
@@ -318,7 +344,7 @@ def altitude_filter() -> type:
             """
             if abs(dt - self.dt) > 1e-9:  # the estimator runs at a fixed rate: rebuild F rarely
                 self.dt = dt
-                self.F = np.eye(6) + _A * dt + (_A @ _A) * (0.5 * dt * dt)
+                self.F[...] = np.eye(6) + _A * dt + (_A @ _A) * (0.5 * dt * dt)
             self.Q = q
 
         def predict(self, u: object = 0) -> None:
