@@ -450,10 +450,10 @@ class AltitudeEkf:
         detection: then those sources drift, not the accelerometer (a spoofed RTK walking away)."""
         fdi = self.fdi
         con = fdi.consistency
-        for other, tr in con.tracks.items():
-            if other in sources or fdi.isolated(other) or t_s - tr.t > self._timeout or not fdi.vouches(other):
+        for other in con.seen:
+            if other in sources or fdi.isolated(other) or t_s - con.t(other) > self._timeout or not fdi.vouches(other):
                 continue
-            if all(con.differ(src, other, DIFFER_SIGMA**2) for src in sources if src in con.tracks):
+            if all(con.differ(src, other, DIFFER_SIGMA**2) for src in sources if src in con.seen):
                 return True
         return False
 
@@ -585,13 +585,15 @@ class AltitudeEkf:
             return fdi.sample_agrees(src, t_s, sample.z_m, sample.sigma_m)
         if fdi.tested(src):
             return False
-        for other, tr in fdi.consistency.tracks.items():
+        con = fdi.consistency
+        for other in con.seen:
             if other == src or other not in UNBIASED_SOURCES or fdi.isolated(other):
                 continue
-            if t_s - tr.t <= self._timeout and fdi.states[other].code == HEALTHY:
+            if t_s - con.t(other) <= self._timeout and fdi.states[other].code == HEALTHY:
                 # the other source's smoothed height now: its residual plus the IMU-only height
-                d = sample.z_m - (tr.r + fdi.consistency.z_imu)
-                if d * d <= self._gate2 * (sample.sigma_m**2 + tr.var):
+                r, var = con.track(other)
+                d = sample.z_m - (r + con.z_imu)
+                if d * d <= self._gate2 * (sample.sigma_m**2 + var):
                     return True
         return False
 

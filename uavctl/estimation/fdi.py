@@ -27,14 +27,14 @@ or isolated, with the reason.
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Annotated
 
 import numpy as np
 from pydantic import Field
 
 from uavctl.config import Strict
+from uavctl.jit import kernel
 
 HEALTHY, SUSPECT, ISOLATED = 0, 1, 2
 _MIN_SAMPLES = 3  # a source's smoothed residual is tested once its window holds this many samples
@@ -92,49 +92,6 @@ class FdiEvent:
     reason: str
 
 
-class StuckDetector:
-    """Stuck (frozen) readings: no change beyond `quantum_m` for `stuck_s` and `min_samples` samples
-    while a change was due: the sensor's noise σ is over 3 quanta, or the inertial prediction moved by
-    more than 3 σ plus a quantum."""
-
-    def __init__(self, stuck_s: float, min_samples: int, quantum_m: float) -> None:
-        self._stuck_s, self._min, self._q = stuck_s, min_samples, quantum_m
-        self._lo = self._hi = math.nan
-        self._since = 0.0
-        self._n = 0
-        self._z_imu0 = 0.0
-
-    def update(self, t_s: float, z_m: float, sigma_m: float, z_imu: float) -> bool:
-        """Feed one reading (and the IMU-only height then); True while the readings are stuck."""
-        lo, hi = min(self._lo, z_m), max(self._hi, z_m)
-        if not hi - lo <= self._q:  # moved (or the first reading: NaN)
-            self._lo = self._hi = z_m
-            self._since, self._n, self._z_imu0 = t_s, 1, z_imu
-            return False
-        self._lo, self._hi = lo, hi
-        self._n += 1
-        if self._n < self._min or t_s - self._since < self._stuck_s:
-            return False
-        return sigma_m > 3.0 * self._q or abs(z_imu - self._z_imu0) > 3.0 * sigma_m + self._q
-
-
-class WindowedNis:
-    """Sum of y²/S over the last `n` samples of one source; a sum above χ²(n)'s 99.9 % quantile fails."""
-
-    def __init__(self, n: int) -> None:
-        self._q: deque[float] = deque(maxlen=n)
-        self._sum = 0.0
-        self._limit = chi2_quantile(n, Z_999)
-
-    def update(self, nis: float) -> bool:
-        """Add one normalised innovation squared; True when the full window fails."""
-        if len(self._q) == self._q.maxlen:
-            self._sum -= self._q[0]
-        self._q.append(nis)
-        self._sum += nis
-        return len(self._q) == self._q.maxlen and self._sum > self._limit
-
-
 Z_999 = 3.09  # the standard normal's 99.9 % quantile (one-sided)
 
 
@@ -144,63 +101,242 @@ def chi2_quantile(dof: int, z: float) -> float:
     return dof * max(1.0 - c + z * math.sqrt(c), 0.0) ** 3
 
 
-@dataclass(slots=True)
-class _Track:
-    """One source's smoothed residual (height − IMU-only height) and its noise variance."""
-
-    r: float = math.nan
-    var: float = 0.0
-    t: float = -math.inf
-    times: deque[float] = field(default_factory=deque)  # s, of the residuals in `window`
-    window: deque[float] = field(default_factory=deque)  # m, the residuals over the last smooth_s
-    d: float = 0.0  # m, latest change since the snapshot, less the IMU track's expected change
-    var_noise: float = 0.0  # m^2, the part of its variance that is the source's own (not the IMU track's)
-    departing_since: float | None = None
-    consistent_since: float | None = None
+# --- The detectors' state: one row per source, so that a sample is one kernel call ------------------------
+# `InertialConsistency.rows[i]` holds source i's state in this layout (floats; counts are small integers):
+_R, _VAR, _T, _D, _VAR_NOISE, _N = range(6)  # the track: smoothed residual (m), its variance (m^2), time of its
+# latest sample (s), change since the snapshot less the IMU track's expected change (m), the part of the
+# variance that is the source's own, not the IMU track's (m^2), residuals in the window
+_STUCK = 6  # StuckDetector's [lo, hi, since, count, z_imu0]
+_NIS = 11  # WindowedNis's [count, head, sum], then its ring of `nis_window` values
+_ROW = 14  # the size of the fields above (the ring follows)
+# Snapshot rows (`InertialConsistency.snaps`): [t, z_imu, v_imu, v_filter, var_v, var_b3], then per source
+# whether it is held, its residual and its residual's variance.
+_SNAP = 6
 
 
-@dataclass(frozen=True, slots=True)
-class _Snapshot:
-    t: float
-    z_imu: float
-    v_imu: float
-    v_filter: float
-    var_v: float
-    var_b3: float
-    r: dict[str, tuple[float, float]] = field(default_factory=dict)  # source -> (residual, its variance)
+@kernel
+def _stuck_update(
+    st: np.ndarray, t_s: float, z_m: float, sigma_m: float, z_imu: float, stuck_s: float, n_min: float, q: float
+) -> bool:
+    """`StuckDetector.update` on its state st = [lo, hi, since, count, z_imu0]."""
+    lo, hi = st[0], st[1]
+    if z_m < lo:  # min(lo, z_m), max(hi, z_m) as Python's: a NaN lo or hi stays
+        lo = z_m
+    if z_m > hi:
+        hi = z_m
+    if not hi - lo <= q:  # moved (or the first reading: NaN)
+        st[0] = st[1] = z_m
+        st[2], st[3], st[4] = t_s, 1.0, z_imu
+        return False
+    st[0], st[1] = lo, hi
+    st[3] += 1.0
+    if st[3] < n_min or t_s - st[2] < stuck_s:
+        return False
+    return sigma_m > 3.0 * q or abs(z_imu - st[4]) > 3.0 * sigma_m + q
+
+
+@kernel
+def _nis_update(st: np.ndarray, ring: np.ndarray, nis: float, limit: float) -> bool:
+    """`WindowedNis.update` on its state st = [count, head, sum] and its ring of the last values."""
+    n = ring.shape[0]
+    count, head = int(st[0]), int(st[1])
+    if count == n:
+        st[2] -= ring[head]  # the oldest leaves
+        ring[head] = nis
+        st[1] = (head + 1) % n
+    else:
+        ring[(head + count) % n] = nis
+        count += 1
+        st[0] = count
+    st[2] += nis
+    return count == n and st[2] > limit
+
+
+@kernel
+def _add(row: np.ndarray, win: np.ndarray, t_s: float, res: float, sigma_m: float, smooth_s: float) -> bool:
+    """`InertialConsistency.add` for the residual `res` of one source (row: its state, win: its 2 x capacity
+    window of times and residuals, in time order, with room for one more): the median of the residuals of the
+    last `smooth_s`. Returns False (the median not taken) if the window holds a NaN: Python's sort then decides."""
+    n = int(row[_N])
+    times, window = win[0], win[1]
+    times[n] = t_s
+    window[n] = res
+    n += 1
+    start = t_s - smooth_s
+    drop = 0
+    while times[drop] < start:
+        drop += 1
+    if drop:
+        n -= drop
+        times[:n] = times[drop : drop + n].copy()
+        window[:n] = window[drop : drop + n].copy()
+    row[_N] = n
+    row[_T] = t_s
+    row[_VAR] = 0.5 * math.pi * sigma_m * sigma_m / n
+    v = window[:n].copy()
+    for j in range(n):  # a stable insertion sort: the order Python's sorted gives (no NaN)
+        x = v[j]
+        if x != x:
+            return False
+        k = j - 1
+        while k >= 0 and x < v[k]:
+            v[k + 1] = v[k]
+            k -= 1
+        v[k + 1] = x
+    row[_R] = v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+    return True
+
+
+@kernel
+def _test(
+    row: np.ndarray,
+    snaps: np.ndarray,
+    count: int,
+    head: int,
+    i: int,
+    t_s: float,
+    r: float,
+    var: float,
+    horizon_s: float,
+    accel_floor2: float,
+    bias_rw2: float,
+    keep: bool,
+) -> tuple[bool, float, float, float, float, float]:
+    """The pieces of `InertialConsistency.test` for source i with residual r (variance var): whether a snapshot
+    holds it, the change d, the noise variance, τ, σvz² and σb3² at the snapshot (Python completes the
+    variance: its (τ²/2)² is Python's power, which compiled code does not reproduce). With `keep`, d and the
+    noise variance are kept in the row."""
+    # The newest snapshot at least horizon_s old that holds the source, else the oldest that does: while
+    # the sources agree that is horizon_s back; when snapshots stop (a source suspect) it stays put.
+    m, n_src = snaps.shape[0], (snaps.shape[1] - _SNAP) // 3
+    found = -1
+    old = t_s - horizon_s
+    for k in range(count):
+        j = (head + k) % m
+        if snaps[j, _SNAP + i] != 0.0 and (found < 0 or snaps[j, 0] <= old):
+            found = j
+    if found < 0:
+        return False, 0.0, 0.0, 0.0, 0.0, 0.0
+    sn = snaps[found]
+    tau = t_s - sn[0]
+    # The IMU track's error since the snapshot: its speed then (known to the filter's σvz) and the
+    # acceleration error (σb3) integrated twice.
+    d = (r - sn[_SNAP + n_src + i]) - (sn[3] - sn[2]) * tau
+    var_b3 = sn[5]
+    if accel_floor2 > var_b3:  # max(σb3², floor²) as Python's
+        var_b3 = accel_floor2
+    var_noise = var + sn[_SNAP + 2 * n_src + i] + bias_rw2 * tau
+    if keep:
+        row[_D] = d
+        row[_VAR_NOISE] = var_noise
+    return True, d, var_noise, tau, sn[4], var_b3
+
+
+@kernel
+def _observe(
+    row: np.ndarray,
+    win: np.ndarray,
+    snaps: np.ndarray,
+    count: int,
+    head: int,
+    i: int,
+    t_s: float,
+    z_m: float,
+    sigma_m: float,
+    z_imu: float,
+    nis: float,
+    params: np.ndarray,
+) -> tuple[bool, bool, bool, bool, float, float, float, float, float]:
+    """The numeric part of `HeightFdi.observe` for a sample of source i: the stuck detector, the residual's
+    median, the inertial test's pieces (`_test`) and the windowed NIS (on a finite nis). params: [stuck_s,
+    stuck_min_samples, quantum, smooth_s, horizon_s, accel_floor², bias_rw² of the source, NIS limit].
+    Returns (stuck, median taken, NIS window failed, `_test`'s values); without the median (a NaN residual in
+    the window) the test and the NIS are left to the caller."""
+    stuck = _stuck_update(row[_STUCK : _STUCK + 5], t_s, z_m, sigma_m, z_imu, params[0], params[1], params[2])
+    if not _add(row, win, t_s, z_m - z_imu, sigma_m, params[3]):
+        return stuck, False, False, False, 0.0, 0.0, 0.0, 0.0, 0.0
+    has, d, var_noise, tau, var_v, var_b3 = False, 0.0, 0.0, 0.0, 0.0, 0.0
+    if row[_N] >= _MIN_SAMPLES:
+        has, d, var_noise, tau, var_v, var_b3 = _test(
+            row, snaps, count, head, i, t_s, row[_R], row[_VAR], params[4], params[5], params[6], True
+        )
+    nis_bad = False
+    if math.isfinite(nis):
+        nis_bad = _nis_update(row[_NIS : _NIS + 3], row[_ROW:], nis, params[7])
+    return stuck, True, nis_bad, has, d, var_noise, tau, var_v, var_b3
+
+
+class StuckDetector:
+    """Stuck (frozen) readings: no change beyond `quantum_m` for `stuck_s` and `min_samples` samples
+    while a change was due: the sensor's noise σ is over 3 quanta, or the inertial prediction moved by
+    more than 3 σ plus a quantum. (`HeightFdi` runs the same kernel on its rows.)"""
+
+    def __init__(self, stuck_s: float, min_samples: int, quantum_m: float) -> None:
+        self._stuck_s, self._min, self._q = stuck_s, float(min_samples), quantum_m
+        self._st = np.array([math.nan, math.nan, 0.0, 0.0, 0.0])  # lo, hi, since, count, z_imu0
+
+    def update(self, t_s: float, z_m: float, sigma_m: float, z_imu: float) -> bool:
+        """Feed one reading (and the IMU-only height then); True while the readings are stuck."""
+        return _stuck_update(self._st, t_s, z_m, sigma_m, z_imu, self._stuck_s, self._min, self._q)
+
+
+class WindowedNis:
+    """Sum of y²/S over the last `n` samples of one source; a sum above χ²(n)'s 99.9 % quantile fails.
+    (`HeightFdi` runs the same kernel on its rows.)"""
+
+    def __init__(self, n: int) -> None:
+        self._st = np.zeros(3)  # count, head, sum
+        self._ring = np.zeros(n)
+        self._limit = chi2_quantile(n, Z_999)
+
+    def update(self, nis: float) -> bool:
+        """Add one normalised innovation squared; True when the full window fails."""
+        return _nis_update(self._st, self._ring, nis, self._limit)
 
 
 class InertialConsistency:
-    """Each source's residual against the IMU-only height, tested against a consensus snapshot."""
+    """Each source's residual against the IMU-only height, tested against a consensus snapshot.
 
-    def __init__(self, cfg: FdiConfig, bias_rw: dict[str, float]) -> None:
+    The state is in arrays: `rows` (one per source, the layout above), `windows` (each source's times and
+    residuals of the last `smooth_s`, in time order) and `snaps` (a ring of the last snapshots)."""
+
+    def __init__(self, cfg: FdiConfig, sources: tuple[str, ...], bias_rw: dict[str, float]) -> None:
         self._cfg = cfg
+        self._index = {s: i for i, s in enumerate(sources)}
+        self._sources = sources
         # source -> the squared random walk (m^2/s) of a bias the residual may carry
-        self._bias_rw2 = {source: rw**2 for source, rw in bias_rw.items()}
+        self._bias_rw2 = [bias_rw.get(s, 0.0) ** 2 for s in sources]
         self._smooth_s, self._horizon_s = cfg.smooth_s, cfg.horizon_s  # the config is frozen: read once
         self._accel_floor2 = cfg.accel_floor_mps2**2
+        # the observe kernel's settings per source (`_observe`)
+        limit = chi2_quantile(cfg.nis_window, Z_999)
+        self._params = [
+            np.array([cfg.stuck_s, float(cfg.stuck_min_samples), cfg.quantum_m, cfg.smooth_s, cfg.horizon_s,
+                      self._accel_floor2, rw2, limit])
+            for rw2 in self._bias_rw2
+        ]
         # [z, v, a, b3]: the IMU-only height and speed, the bias-corrected vertical acceleration that drives them
         # and the accelerometer bias it was corrected by; the altitude EKF's step kernel advances it in place
         # (`ekf_core.ekf_step`), `propagate` does the same from Python.
         self.imu = np.zeros(4)
-        self.tracks: dict[str, _Track] = {}
-        self._snaps: deque[_Snapshot] = deque(maxlen=max(2, round(cfg.horizon_s / cfg.snapshot_s) + 1))
-        self._last_snap = -math.inf
+        self.rows = np.zeros((len(sources), _ROW + cfg.nis_window))
+        self.windows = np.zeros((len(sources), 2, 32))  # grown when full
+        self.snaps = np.zeros((max(2, round(cfg.horizon_s / cfg.snapshot_s) + 1), _SNAP + 3 * len(sources)))
+        self.reset(0.0)
 
     @property
     def z_imu(self) -> float:
         """m, the IMU-only height."""
         return self.imu.item(0)
 
-    @property
-    def v_imu(self) -> float:
-        """m/s, the IMU-only vertical speed."""
-        return self.imu.item(1)
-
     def reset(self, z0: float) -> None:
         self.imu[:] = (z0, 0.0, 0.0, 0.0)
-        self.tracks.clear()
-        self._snaps.clear()
+        rows = self.rows
+        rows[:] = 0.0
+        rows[:, _R], rows[:, _T] = math.nan, -math.inf
+        rows[:, _STUCK : _STUCK + 2] = math.nan
+        self.seen: list[str] = []  # the sources that delivered, in the order they first did
+        self._n_snaps = self._head = 0
         self._last_snap = -math.inf
 
     def propagate(self, dt: float, accel_mps2: float) -> None:
@@ -211,88 +347,103 @@ class InertialConsistency:
         imu[0] = z + (v * dt + 0.5 * accel_mps2 * dt * dt)
         imu[1] = v + accel_mps2 * dt
 
-    def add(self, source: str, t_s: float, z_m: float, sigma_m: float) -> _Track:
-        """Smooth the new residual of `source`: the median of its residuals over the last `smooth_s`.
+    def observe(self, source: str, t_s: float, z_m: float, sigma_m: float, nis: float) -> tuple[bool, float | None]:
+        """One sample of `source` (nis: its y²/S against the filter, NaN: none): the stuck detector, the smoothed
+        residual, the inertial test and the windowed NIS. Returns (stuck, the test's d²/var or None without a
+        basis, whether the NIS window fails).
 
-        A median follows a ramp (lagging by half the window) and ignores lone outliers, where an average
-        would be pulled by each. Its variance for n white samples is about (π/2)·σ²/n.
+        The residual is smoothed by the median of the source's residuals over the last `smooth_s`. A median
+        follows a ramp (lagging by half the window) and ignores lone outliers, where an average would be pulled
+        by each. Its variance for n white samples is about (π/2)·σ²/n.
         """
-        tr = self.tracks.get(source)
-        if tr is None:
-            tr = self.tracks[source] = _Track()
-        times, window = tr.times, tr.window
-        times.append(t_s)
-        window.append(z_m - self.imu.item(0))
-        start = t_s - self._smooth_s
-        while times[0] < start:
-            times.popleft()
-            window.popleft()
-        v = sorted(window)
-        n = len(v)
-        tr.r = v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])  # the median
-        tr.var = 0.5 * math.pi * sigma_m * sigma_m / n
-        tr.t = t_s
-        return tr
+        i = self._index[source]
+        row = self.rows[i]
+        if row.item(_T) == -math.inf:
+            self.seen.append(source)
+        if row.item(_N) == self.windows.shape[2]:
+            self._grow()
+        z_imu = self.imu.item(0)
+        stuck, taken, nis_bad, has, d, var_noise, tau, var_v, var_b3 = _observe(
+            row, self.windows[i], self.snaps, self._n_snaps, self._head, i, t_s, z_m, sigma_m, z_imu, nis,
+            self._params[i],
+        )
+        if not taken:  # a NaN residual in the window: Python's sort orders it
+            n = int(row.item(_N))
+            v = sorted(self.windows[i, 1, :n].tolist())
+            row[_R] = v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+            if n >= _MIN_SAMPLES:
+                has, d, var_noise, tau, var_v, var_b3 = self._pieces(i, t_s, row.item(_R), row.item(_VAR), True)
+            if math.isfinite(nis):
+                nis_bad = _nis_update(row[_NIS : _NIS + 3], row[_ROW:], nis, self._params[i].item(7))
+        return stuck, _ratio(has, d, var_noise, tau, var_v, var_b3), nis_bad
 
-    def test(self, source: str, t_s: float) -> float | None:
-        """The normalised change d²/var of the source's residual since the oldest snapshot (None: no basis)."""
-        tr = self.tracks.get(source)
-        if tr is None or len(tr.window) < _MIN_SAMPLES:
-            return None
-        return self._test(tr, source, t_s)
+    def _pieces(self, i: int, t_s: float, r: float, var: float, keep: bool) -> tuple:
+        return _test(
+            self.rows[i], self.snaps, self._n_snaps, self._head, i, t_s, r, var, self._horizon_s,
+            self._accel_floor2, self._bias_rw2[i], keep,
+        )
 
-    def _test(self, tr: _Track, source: str, t_s: float) -> float | None:
-        """`test` of the track `tr` of `source` (which holds enough samples); sets its d and var_noise."""
-        # The newest snapshot at least horizon_s old that holds the source, else the oldest that does: while
-        # the sources agree that is horizon_s back; when snapshots stop (a source suspect) it stays put.
-        snap = None
-        old = t_s - self._horizon_s
-        for sn in self._snaps:
-            if source in sn.r and (snap is None or sn.t <= old):
-                snap = sn
-        if snap is None:
-            return None
-        base_r, base_var = snap.r[source]
-        tau = t_s - snap.t
-        # The IMU track's error since the snapshot: its speed then (known to the filter's σvz) and the
-        # acceleration error (σb3) integrated twice.
-        d = (tr.r - base_r) - (snap.v_filter - snap.v_imu) * tau
-        var_b3 = max(snap.var_b3, self._accel_floor2)
-        tr.d = d
-        tr.var_noise = var_noise = tr.var + base_var + self._bias_rw2.get(source, 0.0) * tau
-        var = var_noise + snap.var_v * tau * tau + var_b3 * (0.5 * tau * tau) ** 2
-        return d * d / var
+    def _grow(self) -> None:
+        """Double the windows' capacity."""
+        w = self.windows
+        self.windows = np.zeros((w.shape[0], 2, 2 * w.shape[2]))
+        self.windows[:, :, : w.shape[2]] = w
+
+    def t(self, source: str) -> float:
+        """s, when `source` last delivered (-inf: never)."""
+        return self.rows.item(self._index[source], _T)
+
+    def track(self, source: str) -> tuple[float, float]:
+        """The source's smoothed residual (m) and its variance (m^2)."""
+        i = self._index[source]
+        return self.rows.item(i, _R), self.rows.item(i, _VAR)
 
     def sample_test(self, source: str, t_s: float, z_m: float, sigma_m: float) -> float | None:
-        """`test` for one raw sample instead of the smoothed residual (None: no basis)."""
-        tr = self.tracks.get(source)
-        if tr is None:
+        """The inertial test for one raw sample instead of the smoothed residual (None: no basis)."""
+        i = self._index[source]
+        if self.rows.item(i, _N) < _MIN_SAMPLES:  # (none: never seen)
             return None
-        saved = tr.r, tr.var, tr.d, tr.var_noise
-        tr.r, tr.var = z_m - self.imu.item(0), sigma_m * sigma_m
-        q = self._test(tr, source, t_s) if len(tr.window) >= _MIN_SAMPLES else None
-        tr.r, tr.var, tr.d, tr.var_noise = saved
-        return q
+        return _ratio(*self._pieces(i, t_s, z_m - self.imu.item(0), sigma_m * sigma_m, False))
 
     def differ(self, a: str, b: str, gate2: float) -> bool:
         """True if sources a and b changed differently since the snapshot: (d_a − d_b)² > gate²·(their own
         noise), in which the IMU track's error cancels."""
-        ta, tb = self.tracks[a], self.tracks[b]
-        return (ta.d - tb.d) ** 2 > gate2 * (ta.var_noise + tb.var_noise)
+        ra, rb = self.rows[self._index[a]], self.rows[self._index[b]]
+        return (ra.item(_D) - rb.item(_D)) ** 2 > gate2 * (ra.item(_VAR_NOISE) + rb.item(_VAR_NOISE))
 
     def snapshot_due(self, t_s: float) -> bool:
         return t_s - self._last_snap >= self._cfg.snapshot_s
 
     def snapshot(self, t_s: float, v_filter: float, var_v: float, var_b3: float, fresh: list[str]) -> None:
-        """Record the consensus (every fresh source agrees); called every `snapshot_s`."""
+        """Record the consensus (every fresh source agrees); called every `snapshot_s`. The ring keeps the last
+        ones (the oldest is overwritten)."""
         self._last_snap = t_s
-        cfg = self._cfg
-        self._snaps.append(
-            _Snapshot(
-                t_s, self.z_imu, self.v_imu, v_filter, max(var_v, cfg.vel_floor_mps**2), var_b3,
-                {s: (tr.r, tr.var) for s in fresh if len((tr := self.tracks[s]).window) >= _MIN_SAMPLES},
-            )
-        )
+        m, n_src = self.snaps.shape[0], len(self._sources)
+        if self._n_snaps == m:
+            j = self._head
+            self._head = (j + 1) % m
+        else:
+            j = (self._head + self._n_snaps) % m
+            self._n_snaps += 1
+        sn = self.snaps[j]
+        sn[:] = 0.0
+        z, v = self.imu.item(0), self.imu.item(1)
+        sn[:_SNAP] = (t_s, z, v, v_filter, max(var_v, self._cfg.vel_floor_mps**2), var_b3)
+        rows = self.rows
+        for s in fresh:
+            i = self._index[s]
+            if rows.item(i, _N) >= _MIN_SAMPLES:
+                sn[_SNAP + i] = 1.0
+                sn[_SNAP + n_src + i] = rows.item(i, _R)
+                sn[_SNAP + 2 * n_src + i] = rows.item(i, _VAR)
+
+
+def _ratio(has: bool, d: float, var_noise: float, tau: float, var_v: float, var_b3: float) -> float | None:
+    """The normalised change d²/var from `_test`'s pieces (None without a snapshot):
+    var = var(noise) + σvz²·τ² + σb3²·(τ²/2)²."""
+    if not has:
+        return None
+    return d * d / (var_noise + var_v * tau * tau + var_b3 * (0.5 * tau * tau) ** 2)
 
 
 class HeightFdi:
@@ -306,16 +457,15 @@ class HeightFdi:
         # the config is frozen: its squares and timings read once
         self._gate2, self._suspect2 = cfg.gate_sigma**2, cfg.suspect_sigma**2
         self._recover_after, self._isolate_after = cfg.recover_after_s, cfg.isolate_after_s
-        self.consistency = InertialConsistency(cfg, {"baro": baro_bias_rw})
+        self.consistency = InertialConsistency(cfg, sources, {"baro": baro_bias_rw})
         self.reset(0.0)
 
     def reset(self, z0: float) -> None:
-        cfg = self.cfg
         self.consistency.reset(z0)
         self.states = {s: SensorState() for s in self._sources}
-        self._stuck = {s: StuckDetector(cfg.stuck_s, cfg.stuck_min_samples, cfg.quantum_m) for s in self._sources}
-        self._nis = {s: WindowedNis(cfg.nis_window) for s in self._sources}
         self._q: dict[str, float | None] = {}
+        self._departing_since: dict[str, float | None] = dict.fromkeys(self._sources)
+        self._consistent_since: dict[str, float | None] = dict.fromkeys(self._sources)
         self.readmitted: set[str] = set()  # sources readmitted since the EKF last looked
         self.changed = True
 
@@ -350,26 +500,24 @@ class HeightFdi:
     def observe(self, t_s: float, source: str, z_m: float, sigma_m: float, nis: float) -> None:
         """Run the detectors on one sample of `source` (nis: its y²/S against the filter)."""
         con = self.consistency
-        stuck = self._stuck[source].update(t_s, z_m, sigma_m, con.imu.item(0))
-        tr = con.add(source, t_s, z_m, sigma_m)
-        q = self._q[source] = con._test(tr, source, t_s) if len(tr.window) >= _MIN_SAMPLES else None
-        nis_bad = self._nis[source].update(nis) if math.isfinite(nis) else False
+        stuck, q, nis_bad = con.observe(source, t_s, z_m, sigma_m, nis)
+        self._q[source] = q
         departing = q is not None and q > self._gate2
         if stuck:
-            tr.departing_since, tr.consistent_since = None, None
+            self._departing_since[source] = self._consistent_since[source] = None
             self._set(source, ISOLATED, "stuck")
             return
         if departing:
-            tr.consistent_since = None
-            if tr.departing_since is None:
-                tr.departing_since = t_s
+            self._consistent_since[source] = None
+            if self._departing_since[source] is None:
+                self._departing_since[source] = t_s
         else:
-            tr.departing_since = None
-            if tr.consistent_since is None:
-                tr.consistent_since = t_s
+            self._departing_since[source] = None
+            if self._consistent_since[source] is None:
+                self._consistent_since[source] = t_s
         st = self.states[source]
         if st.code == ISOLATED:
-            if not departing and q is not None and t_s - tr.consistent_since >= self._recover_after:
+            if not departing and q is not None and t_s - self._consistent_since[source] >= self._recover_after:
                 self._set(source, HEALTHY, "")
                 self.readmitted.add(source)
             return
@@ -379,7 +527,7 @@ class HeightFdi:
             gate2 = self._gate2
             agree = [o for o in self._fresh(t_s) if o != source and self.vouches(o) and con.differ(source, o, gate2)]
             if agree:
-                if t_s - tr.departing_since >= self._isolate_after:
+                if t_s - self._departing_since[source] >= self._isolate_after:
                     self._set(source, ISOLATED, f"departs from inertial and {'+'.join(agree)}")
                 else:
                     self._set(source, SUSPECT, BLAMED)
@@ -394,14 +542,15 @@ class HeightFdi:
             self._set(source, HEALTHY, "")
 
     def _fresh(self, t_s: float) -> list[str]:
-        tracks = self.consistency.tracks
-        return [s for s, tr in tracks.items() if t_s - tr.t <= self._timeout and not self.isolated(s)]
+        """The sources that delivered within the timeout and are not isolated, in the order they first did."""
+        con = self.consistency
+        return [s for s in con.seen if t_s - con.t(s) <= self._timeout and not self.isolated(s)]
 
     def after_step(self, t_s: float, v_filter: float, var_v: float, var_b3: float, accel_bad: bool) -> None:
         """Take a consensus snapshot (call when `consistency.snapshot_due`) if every fresh, non-isolated source
         is healthy (isolated sources' residuals are recorded too: their readmission is tested against it)."""
         fresh = self._fresh(t_s)
         if fresh and not accel_bad and all(self.states[s].code == HEALTHY for s in fresh):
-            tracks = self.consistency.tracks
-            every = [s for s, tr in tracks.items() if t_s - tr.t <= self._timeout]
-            self.consistency.snapshot(t_s, v_filter, var_v, var_b3, every)
+            con = self.consistency
+            every = [s for s in con.seen if t_s - con.t(s) <= self._timeout]
+            con.snapshot(t_s, v_filter, var_v, var_b3, every)
