@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+from kernel_check import compiled_and_interpreted
 
 from uavctl.estimation.altitude_ekf import AltitudeEkf
 from uavctl.estimation.fdi import (
@@ -10,6 +11,7 @@ from uavctl.estimation.fdi import (
     ISOLATED,
     FdiConfig,
     HeightFdi,
+    InertialConsistency,
     StuckDetector,
     WindowedNis,
     chi2_quantile,
@@ -109,3 +111,59 @@ def test_ekf_isolates_a_frozen_barometer_and_believes_the_ultrasonic() -> None:
     assert abs(ekf.estimate().z_m - (4.75 - 0.5 * 6.0)) < 0.2
     assert any(e.sensor == "baro" and e.reason == "stuck" for e in ekf.events)
     assert np.isfinite(ekf.estimate().z_std_m)
+
+
+def _reference_median(window: list[float]) -> float:
+    v = sorted(window)
+    n = len(v)
+    return v[n // 2] if n % 2 else 0.5 * (v[n // 2 - 1] + v[n // 2])
+
+
+def test_the_smoothed_residual_is_the_median_pythons_sort_gives() -> None:
+    # GIVEN residuals with many ties (and both zeros), a window that grows past its first capacity, then NaNs
+    cfg = FdiConfig(smooth_s=0.5)
+    con = InertialConsistency(cfg, ("rtk", "baro"), {})
+    rng = np.random.default_rng(5)
+    values = [-1.0, -0.0, 0.0, 0.5, 1.0]
+    window: list[tuple[float, float]] = []
+    for k in range(400):
+        t = k * 0.01  # 100 Hz: 51 samples in the window, past the initial capacity of 32
+        z = math.nan if k in (300, 301) else values[rng.integers(len(values))]
+        con.observe("baro", t, z, 0.3, 1.0)
+        window = [(ti, zi) for ti, zi in [*window, (t, z)] if not ti < t - cfg.smooth_s]
+        expected = _reference_median([zi for _, zi in window])  # the IMU-only height stays 0
+        got = con.track("baro")[0]
+        # THEN it is Python's median bit for bit (the sign of a zero included; NaN where Python's sort gives it)
+        assert np.float64(got).tobytes() == np.float64(expected).tobytes(), k
+    assert con.seen == ["baro"] and con.t("baro") == 3.99
+
+
+_FDI_SCRIPT = """
+import math
+from uavctl.estimation.fdi import FdiConfig, HeightFdi
+from uavctl.rng import stream
+fdi = HeightFdi(FdiConfig(), ("ultrasonic", "rtk", "baro", "gnss"), timeout_s=0.5, baro_bias_rw=0.01)
+fdi.reset(5.0)
+rng = stream(8, "test_fdi_kernels")
+out = []
+for k in range(1, 801):
+    t = k * 0.01
+    fdi.consistency.propagate(0.01, 0.01 * rng.standard_normal())
+    if k % 2 == 0:
+        z = math.nan if k == 500 else 5.5 + 0.3 * rng.standard_normal()
+        fdi.observe(t, "baro", z, 0.3, float(rng.chisquare(1)))
+    if k % 10 == 0:
+        z = 5.0 + 0.02 * rng.standard_normal() + 0.5 * max(t - 4.0, 0.0)
+        fdi.observe(t, "rtk", 7.0 if 6.0 < t < 7.0 else z, 0.02, math.nan if k == 100 else 1.0)
+    if fdi.consistency.snapshot_due(t):
+        fdi.after_step(t, 0.0, 0.02**2, 1e-4, False)
+    out.append((fdi.states["rtk"].code, fdi.states["baro"].code, fdi.states["rtk"].reason))
+con = fdi.consistency
+print(out, con.rows.tobytes().hex(), con.snaps.tobytes().hex(), con.windows.tobytes().hex())
+"""
+
+
+def test_fdi_kernels_compiled_and_interpreted_agree() -> None:
+    # a spoofed RTK that freezes for a second, a barometer with a NaN reading, and NaN and finite NIS values
+    compiled, interpreted = compiled_and_interpreted(_FDI_SCRIPT)
+    assert compiled == interpreted

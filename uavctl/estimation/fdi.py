@@ -154,9 +154,10 @@ def _nis_update(st: np.ndarray, ring: np.ndarray, nis: float, limit: float) -> b
 
 @kernel
 def _add(row: np.ndarray, win: np.ndarray, t_s: float, res: float, sigma_m: float, smooth_s: float) -> bool:
-    """`InertialConsistency.add` for the residual `res` of one source (row: its state, win: its 2 x capacity
-    window of times and residuals, in time order, with room for one more): the median of the residuals of the
-    last `smooth_s`. Returns False (the median not taken) if the window holds a NaN: Python's sort then decides."""
+    """Smooth the new residual `res` of one source (row: its state, win: its 2 x capacity window of times and
+    residuals, in time order, with room for one more): its residual becomes the median of those of the last
+    `smooth_s`, with the variance (π/2)·σ²/n. Returns False (the median not taken) if the window holds a NaN:
+    Python's sort then orders it."""
     n = int(row[_N])
     times, window = win[0], win[1]
     times[n] = t_s
@@ -202,10 +203,10 @@ def _test(
     bias_rw2: float,
     keep: bool,
 ) -> tuple[bool, float, float, float, float, float]:
-    """The pieces of `InertialConsistency.test` for source i with residual r (variance var): whether a snapshot
-    holds it, the change d, the noise variance, τ, σvz² and σb3² at the snapshot (Python completes the
-    variance: its (τ²/2)² is Python's power, which compiled code does not reproduce). With `keep`, d and the
-    noise variance are kept in the row."""
+    """The pieces of the inertial test of source i with residual r (variance var) against the snapshot ring
+    (`count` snapshots from index `head`): whether a snapshot holds it, the change d, the noise variance, τ,
+    σvz² and σb3² at the snapshot (`_ratio` completes the test in Python: its (τ²/2)² is Python's power, whose
+    rounding compiled code does not reproduce). With `keep`, d and the noise variance are kept in the row."""
     # The newest snapshot at least horizon_s old that holds the source, else the oldest that does: while
     # the sources agree that is horizon_s back; when snapshots stop (a source suspect) it stays put.
     m, n_src = snaps.shape[0], (snaps.shape[1] - _SNAP) // 3
@@ -321,6 +322,7 @@ class InertialConsistency:
         self.imu = np.zeros(4)
         self.rows = np.zeros((len(sources), _ROW + cfg.nis_window))
         self.windows = np.zeros((len(sources), 2, 32))  # grown when full
+        self._views = self._source_views()
         self.snaps = np.zeros((max(2, round(cfg.horizon_s / cfg.snapshot_s) + 1), _SNAP + 3 * len(sources)))
         self.reset(0.0)
 
@@ -347,7 +349,9 @@ class InertialConsistency:
         imu[0] = z + (v * dt + 0.5 * accel_mps2 * dt * dt)
         imu[1] = v + accel_mps2 * dt
 
-    def observe(self, source: str, t_s: float, z_m: float, sigma_m: float, nis: float) -> tuple[bool, float | None]:
+    def observe(
+        self, source: str, t_s: float, z_m: float, sigma_m: float, nis: float
+    ) -> tuple[bool, float | None, bool]:
         """One sample of `source` (nis: its y²/S against the filter, NaN: none): the stuck detector, the smoothed
         residual, the inertial test and the windowed NIS. Returns (stuck, the test's d²/var or None without a
         basis, whether the NIS window fails).
@@ -357,15 +361,14 @@ class InertialConsistency:
         by each. Its variance for n white samples is about (π/2)·σ²/n.
         """
         i = self._index[source]
-        row = self.rows[i]
-        if row.item(_T) == -math.inf:
+        row, win, params = self._views[i]
+        if source not in self.seen:
             self.seen.append(source)
-        if row.item(_N) == self.windows.shape[2]:
+        if row.item(_N) == win.shape[1]:
             self._grow()
-        z_imu = self.imu.item(0)
+            row, win, params = self._views[i]
         stuck, taken, nis_bad, has, d, var_noise, tau, var_v, var_b3 = _observe(
-            row, self.windows[i], self.snaps, self._n_snaps, self._head, i, t_s, z_m, sigma_m, z_imu, nis,
-            self._params[i],
+            row, win, self.snaps, self._n_snaps, self._head, i, t_s, z_m, sigma_m, self.imu.item(0), nis, params
         )
         if not taken:  # a NaN residual in the window: Python's sort orders it
             n = int(row.item(_N))
@@ -374,7 +377,7 @@ class InertialConsistency:
             if n >= _MIN_SAMPLES:
                 has, d, var_noise, tau, var_v, var_b3 = self._pieces(i, t_s, row.item(_R), row.item(_VAR), True)
             if math.isfinite(nis):
-                nis_bad = _nis_update(row[_NIS : _NIS + 3], row[_ROW:], nis, self._params[i].item(7))
+                nis_bad = _nis_update(row[_NIS : _NIS + 3], row[_ROW:], nis, params.item(7))
         return stuck, _ratio(has, d, var_noise, tau, var_v, var_b3), nis_bad
 
     def _pieces(self, i: int, t_s: float, r: float, var: float, keep: bool) -> tuple:
@@ -383,11 +386,16 @@ class InertialConsistency:
             self._accel_floor2, self._bias_rw2[i], keep,
         )
 
+    def _source_views(self) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Per source: its row, its window and the kernel's settings (made once: a view costs a call)."""
+        return [(self.rows[i], self.windows[i], self._params[i]) for i in range(len(self._sources))]
+
     def _grow(self) -> None:
         """Double the windows' capacity."""
         w = self.windows
         self.windows = np.zeros((w.shape[0], 2, 2 * w.shape[2]))
         self.windows[:, :, : w.shape[2]] = w
+        self._views = self._source_views()
 
     def t(self, source: str) -> float:
         """s, when `source` last delivered (-inf: never)."""
