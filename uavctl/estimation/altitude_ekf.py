@@ -190,6 +190,8 @@ class AltitudeEkf:
         self._q_views = list(self._kf.q_variants())
         self._check = AccelCheck(cfg)
         self._recover_after = cfg.recover_after_s
+        self._h_delayed = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])  # a delayed sample's row (`_fuse`)
+        self._hp, self._pht = np.empty((1, 6)), np.empty((6, 1))  # its h·P and P·hᵀ
         self.fdi = HeightFdi(cfg.fdi, SOURCE_PRIORITY, self._timeout, cfg.baro_bias_rw)
         # the two IMU-only tracks live in the filter's buffer, which the step kernel advances (ekf_core's layout)
         mem = self._kf.mem
@@ -498,14 +500,19 @@ class AltitudeEkf:
         # then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of now. Like PX4's
         # delayed fusion horizon, without storing past states; at a 2 m/s climb the RTK would otherwise
         # read 0.2 m low and fail its gate. None: a sample of now (the kernels' own rows).
-        h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if st.baro else 0.0, 0.0, 0.0]]) if (
-            delay > 1e-9
-        ) else None
+        h = None
+        if delay > 1e-9:
+            h = self._h_delayed  # [1, −Δ, ½Δ², 1 for the barometer, 0, 0], filled in place (used within this call)
+            h[0, 1] = -delay
+            h[0, 2] = 0.5 * delay * delay
+            h[0, 3] = 1.0 if st.baro else 0.0
         if fuse and ((self._readmit and src in self._readmit) or (self._new_ref and src == self._active)):
             self._grow_for(sample, t_s, r, h)
         if h is not None:
-            p = kf.P
-            y, s, passed, uy, us, *latest = fuse_delayed(kf.mem, h, h @ p, p @ h.T, z_m, r, self._gate2, clip, fuse)
+            p, hp, pht = kf.P, self._hp, self._pht
+            np.matmul(h, p, out=hp)
+            np.matmul(p, h.T, out=pht)
+            y, s, passed, uy, us, *latest = fuse_delayed(kf.mem, h, hp, pht, z_m, r, self._gate2, clip, fuse)
         else:
             y, s, passed, uy, us, *latest = fuse_height(kf.mem, st.baro, z_m, r, self._gate2, clip, fuse)
         nis = y * y / s
