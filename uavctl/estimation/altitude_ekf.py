@@ -58,6 +58,8 @@ from uavctl.estimation.ekf_core import (
     B3,
     H_BARO,
     H_HEIGHT,
+    IMU_CHECK,
+    IMU_FDI,
     VZ,
     Z,
     altitude_filter,
@@ -66,6 +68,7 @@ from uavctl.estimation.ekf_core import (
     fuse_height,
 )
 from uavctl.estimation.fdi import (
+    BLAMED,
     HEALTHY,
     ISOLATED,
     STATE_NAMES,
@@ -149,10 +152,18 @@ class EkfConfig(Strict):
     variance is grown until its innovation is this many sigma, and it is fused; (0, 100]."""
 
 
+def _q_index(b1_observable: bool, bad_accel: bool) -> int:
+    """Which of the four process-noise variants (`AltitudeEkf._set_dt`) a step uses."""
+    return 2 * b1_observable + bad_accel
+
+
 @dataclass(slots=True)
 class _Health:
-    """Gate bookkeeping of one sensor."""
+    """Gate bookkeeping of one sensor, with its fixed traits (looked up once per sample)."""
 
+    index: float  # its index in `AltitudeEkf.sensor_names` (the innovation log's sensor column)
+    baro: bool  # measures z + b1 (else z)
+    unbiased: bool  # in UNBIASED_SOURCES
     healthy: bool = True
     fail_since: float | None = None  # s, start of the current run of gate failures
     pass_since: float | None = None  # s, start of the current run of gate passes
@@ -175,19 +186,25 @@ class AltitudeEkf:
         self._r_zupt = cfg.zupt_sigma_mps**2
         self._gate2 = cfg.gate_sigma**2
         self._timeout = cfg.reference.source_timeout_s
-        self._q_dt = -1.0
-        self._q: dict[tuple[bool, bool], np.ndarray] = {}
+        self._q_dt = -1.0  # s, the step F and the Q variants were built for (`_set_dt`)
+        self._q_views = list(self._kf.q_variants())
         self._check = AccelCheck(cfg)
-        self._index = {name: float(i) for i, name in enumerate(self.sensor_names)}
+        self._recover_after = cfg.recover_after_s
+        self._h_delayed = np.array([[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]])  # a delayed sample's row (`_fuse`)
+        self._hp, self._pht = np.empty((1, 6)), np.empty((6, 1))  # its h·P and P·hᵀ
         self.fdi = HeightFdi(cfg.fdi, SOURCE_PRIORITY, self._timeout, cfg.baro_bias_rw)
+        # the two IMU-only tracks live in the filter's buffer, which the step kernel advances (ekf_core's layout)
+        mem = self._kf.mem
+        self._check.imu = mem[IMU_CHECK : IMU_CHECK + 3]
+        self.fdi.consistency.imu = mem[IMU_FDI : IMU_FDI + 4]
         self.reset(0.0)
 
     def reset(self, z0: float) -> None:
         """Start again at height z0 (m), at rest; the at-rest alignment runs for `align_s`."""
         cfg = self.config
         kf = self._kf
-        kf.x = np.array([[z0], [0.0], [0.0], [0.0], [0.0], [0.0]])
-        kf.P = np.diag(
+        kf.x[:, 0] = (z0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        kf.P[...] = np.diag(
             [
                 cfg.init_z_std_m**2,
                 cfg.init_vz_std_mps**2,
@@ -199,7 +216,9 @@ class AltitudeEkf:
         )
         self._t: float | None = None
         self._align_until: float | None = None
-        self._health = {s: _Health() for s in SOURCE_PRIORITY}
+        self._health = {
+            s: _Health(float(i), s == "baro", s in UNBIASED_SOURCES) for i, s in enumerate(SOURCE_PRIORITY)
+        }
         self._last_fused: dict[str, float] = {}
         self._last_unbiased = -math.inf  # s, when an unbiased reference was last fused
         self._bad_accel_until = -math.inf
@@ -208,8 +227,6 @@ class AltitudeEkf:
         self._accel_missing = False  # the last step had no accelerometer data (frozen, or an IMU gap)
         self._check.reset(z0)
         self.fdi.reset(z0)
-        self._imu_acc = 0.0  # m/s^2, bias-corrected vertical acceleration driving the FDI's IMU-only height
-        self._imu_b3 = 0.0  # m/s^2, the accelerometer bias it is corrected by
         self._readmit: set[str] = set()  # sources readmitted by the FDI, whose next sample grows P
         self._active: HeightSource = "none"
         self._new_ref = False  # the reference changed: its next sample may grow P instead of jumping
@@ -285,32 +302,31 @@ class AltitudeEkf:
         """The 6x6 state covariance (a copy)."""
         return self._kf.P.copy()
 
-    def _process_noise(self, dt: float, b1_observable: bool, bad_accel: bool) -> np.ndarray:
-        """Eq. 21's Q for one step: white jerk into [z, vz, az], random walks of b1 (if observable) and b3
-        (inflated while the accelerometer is flagged bad).
-
-        The four variants are cached for the last dt (the estimator runs at a fixed rate).
-        """
-        if abs(dt - self._q_dt) > 1e-9:
-            cfg = self.config
-            q = np.zeros((6, 6))
-            # Discrete white-jerk noise on the constant-acceleration triple (integrated jerk PSD).
-            q[:3, :3] = cfg.jerk_psd * np.array(
-                [
-                    [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
-                    [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
-                    [dt**3 / 6.0, dt**2 / 2.0, dt],
-                ]
-            )
-            # b2: no random walk (unobservable)
-            for learn in (False, True):
-                for bad in (False, True):
-                    qv = q.copy()
-                    qv[B1, B1] = cfg.baro_bias_rw**2 * dt if learn else 0.0
-                    qv[B3, B3] = (cfg.bad_accel_bias_rw if bad else cfg.accel_bias_rw) ** 2 * dt
-                    self._q[learn, bad] = qv
-            self._q_dt = dt
-        return self._q[b1_observable, bad_accel]
+    def _set_dt(self, dt: float) -> None:
+        """Build F for a step of dt (`AltitudeFilter.set_dt`) and eq. 21's Q in its four variants, which
+        `ekf_step` picks from (`_q_index`): white jerk into [z, vz, az], random walks of b1 (if observable)
+        and b3 (inflated while the accelerometer is flagged bad). Called when dt changes (rarely: the
+        estimator runs at a fixed rate)."""
+        cfg = self.config
+        q = np.zeros((6, 6))
+        # Discrete white-jerk noise on the constant-acceleration triple (integrated jerk PSD).
+        q[:3, :3] = cfg.jerk_psd * np.array(
+            [
+                [dt**5 / 20.0, dt**4 / 8.0, dt**3 / 6.0],
+                [dt**4 / 8.0, dt**3 / 3.0, dt**2 / 2.0],
+                [dt**3 / 6.0, dt**2 / 2.0, dt],
+            ]
+        )
+        # b2: no random walk (unobservable)
+        variants = self._kf.q_variants()
+        for learn in (False, True):
+            for bad in (False, True):
+                qv = variants[_q_index(learn, bad)]
+                qv[...] = q
+                qv[B1, B1] = cfg.baro_bias_rw**2 * dt if learn else 0.0
+                qv[B3, B3] = (cfg.bad_accel_bias_rw if bad else cfg.accel_bias_rw) ** 2 * dt
+        self._kf.set_dt(dt, variants[0])
+        self._q_dt = dt
 
     def step(self, t_s: float, accel_up_mps2: float | None, heights: Sequence[HeightSample]) -> AltitudeEstimate:
         """Predict to t_s, fuse the mean accelerometer reading and each height sample, report."""
@@ -318,14 +334,16 @@ class AltitudeEkf:
         bad_accel = t_s < self._bad_accel_until
         if bad_accel != self._bad_accel:
             self._bad_accel, self._health_now = bad_accel, None
-        predict, dt = False, 0.0
+        predict, dt, q_index = False, 0.0, 0
         if self._t is None:
             cfg = self.config
             self._align_until = t_s + cfg.align_s if cfg.align_s > 0.0 else None
         elif t_s > self._t:
             dt = t_s - self._t
-            b1_observable = t_s - self._last_unbiased <= self._timeout
-            kf.set_dt(dt, self._process_noise(dt, b1_observable, bad_accel))
+            if abs(dt - self._q_dt) > 1e-9:
+                self._set_dt(dt)
+            q_index = _q_index(t_s - self._last_unbiased <= self._timeout, bad_accel)  # b1 observable?
+            kf.Q = self._q_views[q_index]
             predict = True
         self._t = t_s
         zupt = False
@@ -338,14 +356,9 @@ class AltitudeEkf:
         missing = not has_accel and predict
         if missing != self._accel_missing:
             self._accel_missing, self._health_now = missing, None
-        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std = ekf_step(
-            kf.x,
-            kf.P,
-            kf.F,
-            kf.Q,
-            kf.K,
-            kf.work,
-            self._check.imu,
+        dz, dv, anchored, y, s, z, vz, az, z_std, vz_std, p_zv = ekf_step(
+            kf.mem,
+            q_index,
             kf.dt,
             dt,
             predict,
@@ -354,24 +367,16 @@ class AltitudeEkf:
             has_accel,
             accel_up_mps2 if has_accel else 0.0,
             self._r_accel_bad if bad_accel else self._r_accel,
+            bad_accel,
         )
         if zupt or has_accel:
             kf.y, kf.S = y, s
         if anchored:
             self._check.reanchored(dz, dv, t_s)
-        fdi = self.fdi
-        if dt > 0.0:
-            fdi.consistency.propagate(dt, self._imu_acc)
-        if has_accel:
-            # held until the next step; while the accelerometer is flagged bad, on b3 from before the flag (b3 then
-            # follows the references, and the track must stay independent of them)
-            if not self._bad_accel:
-                self._imu_b3 = kf.x.item(B3)
-            self._imu_acc = accel_up_mps2 - self._imu_b3
         if not heights:
             health = self._health_now or self._healthy()
             self._est = AltitudeEstimate(t_s, z, vz, az, z_std, vz_std, self._active_ref(t_s, health), health)
-            self._track.append((t_s, z, vz, z_std * z_std, kf.P.item(Z, VZ), vz_std * vz_std))
+            self._track.append((t_s, z, vz, z_std * z_std, p_zv, vz_std * vz_std))
             return self._est
         for sample in heights:
             latest = self._fuse(sample, t_s)
@@ -379,6 +384,7 @@ class AltitudeEkf:
             x, p = kf.x, kf.P
             latest = x.item(Z), x.item(VZ), x.item(AZ), math.sqrt(p.item(Z, Z)), math.sqrt(p.item(VZ, VZ))
         p = kf.P
+        fdi = self.fdi
         if fdi.consistency.snapshot_due(t_s):
             fdi.after_step(t_s, kf.x.item(VZ), p.item(VZ, VZ), p.item(B3, B3), self._bad_accel or self._accel_missing)
         if fdi.changed:
@@ -427,13 +433,12 @@ class AltitudeEkf:
         inflated = not self._bad_accel
         if not self._bad_accel:
             kf = self._kf
-            p = kf.P.copy()
+            p = kf.P
             # The reference's height and speed now are the IMU-only ones plus c0 and c1.
             zs, vs, _ = self._check.imu.tolist()
             p[Z, Z] += (zs + fit.c0 - kf.x.item(Z)) ** 2
             p[VZ, VZ] += (vs + fit.c1 - kf.x.item(VZ)) ** 2
             p[B3, B3] += fit.a**2
-            kf.P = p
             for src in sources:
                 st = self._health[src]
                 st.healthy, st.fail_since = True, None
@@ -447,10 +452,10 @@ class AltitudeEkf:
         detection: then those sources drift, not the accelerometer (a spoofed RTK walking away)."""
         fdi = self.fdi
         con = fdi.consistency
-        for other, tr in con.tracks.items():
-            if other in sources or fdi.isolated(other) or t_s - tr.t > self._timeout or not fdi.vouches(other):
+        for other in con.seen:
+            if other in sources or fdi.isolated(other) or t_s - con.t(other) > self._timeout or not fdi.vouches(other):
                 continue
-            if all(con.differ(src, other, DIFFER_SIGMA**2) for src in sources if src in con.tracks):
+            if all(con.differ(src, other, DIFFER_SIGMA**2) for src in sources if src in con.seen):
                 return True
         return False
 
@@ -476,47 +481,48 @@ class AltitudeEkf:
         """
         cfg = self.config
         kf = self._kf
-        src = sample.source
+        t_sample, src, z_m, sigma_m = sample
         st = self._health[src]
-        unbiased = src in UNBIASED_SOURCES
+        unbiased = st.unbiased
         fdi = self.fdi
+        verdict = fdi.states[src]
         # PX4: with bad vertical accel data a reference is not rejected but clipped to the gate.
         clip = unbiased and self._bad_accel
         # A passing sample is fused if its sensor is healthy, or becomes healthy with this pass, and the FDI
         # has not isolated it.
-        isolated = fdi.isolated(src)
+        isolated = verdict.code == ISOLATED
         fuse = not isolated and (
-            st.healthy or (st.pass_since is not None and t_s - st.pass_since >= cfg.recover_after_s)
+            st.healthy or (st.pass_since is not None and t_s - st.pass_since >= self._recover_after)
         )
-        r = sample.sigma_m**2
-        delay = t_s - sample.t_s
+        r = sigma_m**2
+        delay = t_s - t_sample
         # The sample was taken `delay` seconds ago (RTK arrives 0.11 s late): compare it with the height
         # then, z(t − Δ) = z − vz·Δ + ½·az·Δ² (exact for constant acceleration), instead of now. Like PX4's
         # delayed fusion horizon, without storing past states; at a 2 m/s climb the RTK would otherwise
         # read 0.2 m low and fail its gate. None: a sample of now (the kernels' own rows).
-        h = np.array([[1.0, -delay, 0.5 * delay * delay, 1.0 if src == "baro" else 0.0, 0.0, 0.0]]) if (
-            delay > 1e-9
-        ) else None
-        if fuse and (src in self._readmit or (self._new_ref and src == self._active)):
+        h = None
+        if delay > 1e-9:
+            h = self._h_delayed  # [1, −Δ, ½Δ², 1 for the barometer, 0, 0], filled in place (used within this call)
+            h[0, 1] = -delay
+            h[0, 2] = 0.5 * delay * delay
+            h[0, 3] = 1.0 if st.baro else 0.0
+        if fuse and ((self._readmit and src in self._readmit) or (self._new_ref and src == self._active)):
             self._grow_for(sample, t_s, r, h)
         if h is not None:
-            p = kf.P
-            y, s, passed, uy, us, *latest = fuse_delayed(
-                kf.x, p, kf.K, kf.work, h, h @ p, p @ h.T, sample.z_m, r, self._gate2, clip, fuse
-            )
+            p, hp, pht = kf.P, self._hp, self._pht
+            np.matmul(h, p, out=hp)
+            np.matmul(p, h.T, out=pht)
+            y, s, passed, uy, us, *latest = fuse_delayed(kf.mem, h, hp, pht, z_m, r, self._gate2, clip, fuse)
         else:
-            y, s, passed, uy, us, *latest = fuse_height(
-                kf.x, kf.P, kf.K, kf.work, src == "baro", sample.z_m, r, self._gate2, clip, fuse
-            )
+            y, s, passed, uy, us, *latest = fuse_height(kf.mem, st.baro, z_m, r, self._gate2, clip, fuse)
         nis = y * y / s
-        self._nis.append((t_s, self._index[src], nis))
-        was_isolated = isolated
-        fdi.observe(t_s, src, sample.z_m, sample.sigma_m, nis)
+        self._nis.append((t_s, st.index, nis))
+        fdi.observe(t_s, src, z_m, sigma_m, nis)
         if fdi.readmitted:
             self._readmit |= fdi.readmitted
             fdi.readmitted.clear()
-        if fdi.isolated(src):
-            if not was_isolated and unbiased and self._bad_accel:
+        if verdict.code == ISOLATED:
+            if not isolated and unbiased and self._bad_accel:
                 # The references disagreed because this one lies, not because the accelerometer does: the
                 # FDI's IMU track (on the b3 of before the flag) agrees with the others. Clear the flag.
                 self._bad_accel_until = t_s
@@ -527,9 +533,7 @@ class AltitudeEkf:
         if not passed and fuse and unbiased and self._trusted(sample, t_s):
             # The source agrees with the consensus (or, new, with another source) but not with the filter:
             # the filter is off, not the source. Grow z's variance instead of rejecting it.
-            p = kf.P.copy()
-            p[Z, Z] += max(y * y / cfg.trust_sigma**2 - s, 0.0)
-            kf.P = p
+            kf.P[Z, Z] += max(y * y / cfg.trust_sigma**2 - s, 0.0)
             kf.update_scalar(sample.z_m, H_HEIGHT if h is None else h, r)
             uy, us, passed = kf.y, kf.S, True
             x, p = kf.x, kf.P
@@ -537,7 +541,7 @@ class AltitudeEkf:
         if passed and fuse:
             kf.y, kf.S = uy, us
         self._ref.note(sample)
-        if unbiased and not fdi.blamed(src):
+        if unbiased and verdict.reason != BLAMED:  # (not isolated here)
             # Sources the FDI blames do not vote in the accelerometer check (a lying reference must not make
             # the accelerometer look bad).
             self._check.note(sample, y, s, t_s)
@@ -573,9 +577,7 @@ class AltitudeEkf:
         """
         kf = self._kf
         y = sample.z_m - (h @ kf.x).item()
-        p = kf.P.copy()
-        p[Z, Z] += y * y
-        kf.P = p
+        kf.P[Z, Z] += y * y
         kf.update_scalar(sample.z_m, h, r)
 
     def _trusted(self, sample: HeightSample, t_s: float) -> bool:
@@ -590,13 +592,15 @@ class AltitudeEkf:
             return fdi.sample_agrees(src, t_s, sample.z_m, sample.sigma_m)
         if fdi.tested(src):
             return False
-        for other, tr in fdi.consistency.tracks.items():
+        con = fdi.consistency
+        for other in con.seen:
             if other == src or other not in UNBIASED_SOURCES or fdi.isolated(other):
                 continue
-            if t_s - tr.t <= self._timeout and fdi.states[other].code == HEALTHY:
+            if t_s - con.t(other) <= self._timeout and fdi.states[other].code == HEALTHY:
                 # the other source's smoothed height now: its residual plus the IMU-only height
-                d = sample.z_m - (tr.r + fdi.consistency.z_imu)
-                if d * d <= self._gate2 * (sample.sigma_m**2 + tr.var):
+                r, var = con.track(other)
+                d = sample.z_m - (r + con.z_imu)
+                if d * d <= self._gate2 * (sample.sigma_m**2 + var):
                     return True
         return False
 
@@ -620,10 +624,8 @@ class AltitudeEkf:
         # Only a sample the FDI's inertial test finds consistent may grow P (the first sample of a new
         # reference can be an outlier: the barometer under jamming spikes by metres).
         if y * y > k2 * s and self.fdi.sample_agrees(src, t_s, sample.z_m, sample.sigma_m):
-            p = kf.P.copy()
             # A readmitted barometer may carry a new bias: b1 takes it if an unbiased reference makes b1
             # observable; otherwise (and for a new reference) the filter's height is what is off.
             b1_observable = t_s - self._last_unbiased <= self._timeout
             i = B1 if src == "baro" and readmitted and b1_observable else Z
-            p[i, i] += y * y / k2 - s
-            kf.P = p
+            kf.P[i, i] += y * y / k2 - s
