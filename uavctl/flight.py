@@ -4,7 +4,9 @@ Time is the integer physics tick k. Each stage has a period in ticks (rates must
 rate; checked when the scenario loads) and fires in a fixed order within a tick: sensing -> navigation
 -> guidance -> height control -> attitude control (+ mixer) -> logging; commands are held between
 updates (zero-order hold) on the vehicle's `Bus`. The loop only visits ticks where something can happen
-(multiples of the gcd of all periods and latencies) and steps MuJoCo over the rest in one call.
+(multiples of the gcd of all periods and latencies) and steps MuJoCo over the rest in one call. At the
+IMU-rate ticks where nothing else is due, the lockstep fast kernel (uavctl/lockstep/fast.py, as a group of
+this one flight) does what `visit` would, on the same state with the same kernels: bit-identical, cheaper.
 
 The vehicle is held still at its start pose for `vehicle.hold_s` (default 1 s) while the estimators
 align, as a real vehicle stands still while its EKF aligns; the controllers take over after that.
@@ -71,6 +73,7 @@ class Flight:
     """One flight's wiring and its scheduler; `run()` flies it once (= begin, advance to the end, finish)."""
 
     plant_class: Callable[..., Plant] = Plant  # a lockstep flight's plant is a row of a batch (uavctl.lockstep)
+    kernel_ticks = True  # fly the IMU-rate-only ticks in the fast kernel where it can (`_fast_path`); False: Python
 
     def __init__(
         self, scn: Scenario, controller: str | None, estimator: str | None, seed: int | None
@@ -269,6 +272,8 @@ class Flight:
             from uavctl.lockstep.fast import FastPath  # (it imports this module)
 
             self._fast_built = True
+            if not self.kernel_ticks:
+                return None
             d = self.plant.data
             fast = FastPath([self], d.ctrl[None, :], d.sensordata[None, :])
             self._fast = fast if fast.flies(0) else None

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator, Sequence
+from itertools import islice
 
 import numpy as np
 
@@ -56,7 +57,7 @@ class BiasedWhite:
     needed): it is a generator's own __next__, one C call per sample.
     """
 
-    __slots__ = ("_n", "_next_bias", "_rng", "_rw", "_white_sigma", "advance", "bias", "total", "white")
+    __slots__ = ("_n", "_next_bias", "_rng", "_rows_left", "_rw", "_white_sigma", "advance", "bias", "total", "white")
 
     def __init__(
         self,
@@ -76,7 +77,12 @@ class BiasedWhite:
         self.bias = np.empty((0, self._n))
         self.white = np.empty((0, self._n))
         self.total = np.empty((0, self._n))
-        self.advance: Callable[[], int] = self._rows().__next__
+        self._rows_left = self._rows()
+        self.advance: Callable[[], int] = self._rows_left.__next__
+
+    def skip(self, m: int) -> None:
+        """Advance m samples (m >= 1) in one call: m calls of `advance`, the blocks drawn as they would be."""
+        next(islice(self._rows_left, m - 1, None))
 
     def _rows(self) -> Iterator[int]:
         """The row indices of the samples, drawing each block as its first sample comes."""

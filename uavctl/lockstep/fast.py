@@ -1,5 +1,5 @@
 """The fast ticks of a lockstep group: the ticks where only the 500 Hz stages have work, for all vehicles in
-one kernel call.
+one kernel call (a solo flight's loop uses it too, as a group of one: `Flight.advance`).
 
 At most visited ticks a flying vehicle only samples its IMU, steps its AHRS and runs its attitude controller
 and mixer (the 100 Hz stages, the slower sensors, guidance and the disturbances have nothing to do), and a
@@ -351,9 +351,7 @@ class FastPath:
         _, j0, repeats, _, _, _, m, est_n = it[:N_EXPORTED].tolist()
         f = self.flights[i]
         imu, nav, bus = f.sensors._imu, f.navigation, f.bus
-        advance = imu._noise.advance
-        for _ in range(m):
-            advance()
+        imu._noise.skip(m)  # the noise rows the kernel read
         imu._out[j0 : j0 + m] = pend[:m]  # the readings, in the IMU's own block (a stuck axis repeats them)
         imu._j = j0 + m
         imu._next_sample = imu.next_k = tk.item(T_IMU)
