@@ -3,7 +3,7 @@
 One run measures, on the lockstep benchmark's hover phase (tools/bench.py: 4 s, seeds 0..N-1):
   - a solo flight (`Flight.run`) and a lockstep group of N flights (default 64, one MuJoCo thread);
   - for each, the time outside the physics (MuJoCo's step) and the altitude estimators' `step` (another
-    module's work): the stages' glue, Python and the lockstep fast kernel (`FastPath.tick`), in us per vehicle
+    module's work): the stages' glue, Python and the lockstep fast kernel (`FastPath.take`), in us per vehicle
     and simulated ms, and split by stage in a second, fully timed flight (each timed call adds ~0.5 us);
   - raw `mj_step`'s real-time factor next to each, and the ratio of the per-vehicle real-time factor to it.
 Times are CPU time of the process (`time.process_time`), less disturbed than wall time on a shared machine, and
@@ -37,7 +37,7 @@ from uavctl.stages import AttitudeControl, Guidance, HeightControl, Logger, Navi
 EXCLUDED = ["physics", "altitude estimators"]  # not the stages' glue
 # (class, method, label) of every stage's timed call
 STAGES = [
-    (FastPath, "tick", "fast kernel"),
+    (FastPath, "take", "fast kernel"),
     (SensorSuite, "poll", "sensors.poll"),
     (Navigation, "sense", "navigation.sense"),
     (Navigation, "estimate", "navigation.estimate (own)"),

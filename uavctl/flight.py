@@ -245,7 +245,7 @@ class Flight:
                 if fast is None:
                     if visit(k):
                         break
-                elif (row := fast.candidate(k, end)) < 0 or len(fast.tick(k, k * dt, row, k >= hold, only)):
+                elif (row := fast.candidate(k, end)) < 0 or fast.take(k, k * dt, row, k >= hold, only):
                     fast.sync(0)  # the kernel's ticks since the last visit, into the stages' objects
                     if visit(k):
                         break

@@ -303,9 +303,13 @@ class FastPath:
 
     def tick(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> np.ndarray:
         """Fly tick k for the vehicles `ids` that qualify; the others (returned) are to be visited in Python."""
+        return self.left[: self.take(k, t, row, flying, ids)]
+
+    def take(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> int:
+        """`tick` returning how many vehicles are left to visit in Python (the first of `left`)."""
         n = fast_tick(k, t, row, flying, ids, *self._arrays)
-        self.kernel_visits += len(ids) - n
-        return self.left[:n]
+        self.kernel_visits += ids.shape[0] - n
+        return n
 
     def export(self, i: int) -> None:
         """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
@@ -316,11 +320,15 @@ class FastPath:
         suite = f.sensors
         imu, nav, bus = suite._imu, f.navigation, f.bus
         # one scalar at a time: numpy takes a tuple into a slice through an array, several times slower
-        never = _NO_TICK  # min(x, never): math.inf -> never, a tick unchanged
-        tk[T_IMU] = min(imu.next_k, never)
-        tk[T_SLOW] = min(suite._slow_next_k, never)
-        tk[T_GUIDE] = min(f.next_guide, never)
-        tk[T_DIST] = min(f.disturbances.next_k, never)
+        never = _NO_TICK  # for math.inf (the objects' "never"); a conditional, not a call to min
+        x = imu.next_k
+        tk[T_IMU] = x if x < never else never
+        x = suite._slow_next_k
+        tk[T_SLOW] = x if x < never else never
+        x = f.next_guide
+        tk[T_GUIDE] = x if x < never else never
+        x = f.disturbances.next_k
+        tk[T_DIST] = x if x < never else never
         fr = nav._freeze
         last = fr._last
         it[I_ROW] = it[I_ROW_EXPORTED] = imu._j
