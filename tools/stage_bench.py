@@ -65,13 +65,14 @@ def raw_rtf(model_path: str, sim_s: float) -> float:
 
 @contextmanager
 def timers(spent: Counter, stages: bool):
-    """Time the physics, the fast kernel and the altitude estimators (and, with `stages`, every stage) into
+    """Time the physics and the altitude estimators (and, with `stages`, every stage and the fast kernel) into
     `spent` (s per label), by wrapping their classes' methods for the duration."""
     est_classes = {type(e) for e in make_altitude_estimators(load_scenario(LOCKSTEP_SCENARIO).estimator, 0.0).values()}
     wrapped = [(Plant, "step", "physics"), (BatchPhysics, "step", "physics")]
     wrapped += [(c, "step", "altitude estimators") for c in est_classes]
     if stages:
         wrapped += STAGES
+    wrapped = [w for w in wrapped if w[1] in w[0].__dict__]  # (an older tree may lack one: to compare before/after)
     saved = [(cls, name, cls.__dict__[name]) for cls, name, _ in wrapped]
     clock = CLOCK
 
