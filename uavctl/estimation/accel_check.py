@@ -62,7 +62,10 @@ def _fit_run(run: _Run, t_now: float) -> _Fit:
     tau = np.asarray(run.t) - t_now
     w = np.asarray(run.w)
     r = np.asarray(run.r)
-    x = np.stack((np.ones_like(tau), tau, tau * tau), axis=1)
+    x = np.empty((tau.size, 3))  # the design matrix [1, τ, τ²] per residual
+    x[:, 0] = 1.0
+    x[:, 1] = tau
+    x[:, 2] = tau * tau
     cov = np.linalg.inv(x.T @ (x * w[:, None]))
     c = cov @ (x.T @ (w * r))
     res = r - x @ c
