@@ -397,6 +397,11 @@ class InertialConsistency:
         self.windows[:, :, : w.shape[2]] = w
         self._views = self._source_views()
 
+    def fresh(self, t_s: float, timeout_s: float) -> list[str]:
+        """The sources that delivered within `timeout_s` of t_s, in the order they first delivered."""
+        rows, index = self.rows, self._index
+        return [s for s in self.seen if t_s - rows.item(index[s], _T) <= timeout_s]
+
     def t(self, source: str) -> float:
         """s, when `source` last delivered (-inf: never)."""
         return self.rows.item(self._index[source], _T)
@@ -551,8 +556,8 @@ class HeightFdi:
 
     def _fresh(self, t_s: float) -> list[str]:
         """The sources that delivered within the timeout and are not isolated, in the order they first did."""
-        con = self.consistency
-        return [s for s in con.seen if t_s - con.t(s) <= self._timeout and not self.isolated(s)]
+        states = self.states
+        return [s for s in self.consistency.fresh(t_s, self._timeout) if states[s].code != ISOLATED]
 
     def after_step(self, t_s: float, v_filter: float, var_v: float, var_b3: float, accel_bad: bool) -> None:
         """Take a consensus snapshot (call when `consistency.snapshot_due`) if every fresh, non-isolated source
@@ -560,5 +565,4 @@ class HeightFdi:
         fresh = self._fresh(t_s)
         if fresh and not accel_bad and all(self.states[s].code == HEALTHY for s in fresh):
             con = self.consistency
-            every = [s for s in con.seen if t_s - con.t(s) <= self._timeout]
-            con.snapshot(t_s, v_filter, var_v, var_b3, every)
+            con.snapshot(t_s, v_filter, var_v, var_b3, con.fresh(t_s, self._timeout))
