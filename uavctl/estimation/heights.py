@@ -116,6 +116,8 @@ class ReferenceSelector:
 
     def newest_of_active(self, t_s: float, heights: Sequence[HeightSample]) -> tuple[HeightSource, HeightSample | None]:
         """Note `heights`, then return the active source and its newest sample among them (if any)."""
+        if not heights:
+            return self.active(t_s), None
         last_t, last_z = self._last_t, self._last_z
         for t, source, z, _ in heights:  # note(sample)
             last_t[source] = t
