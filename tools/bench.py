@@ -16,7 +16,8 @@ README's Performance block from it (tools/perf_doc.py; a test checks the two agr
 hover phase (seeds 0..N-1, 4 s each) with 1 and 2 MuJoCo threads, each timed next to a raw `mj_step` run of
 the same model; it prints the per-vehicle real-time factor (N x simulated time / wall time), its ratio to
 raw `mj_step`, and where a group's time goes (batch physics, the fast kernel, the Python-visited stages);
-then N = 64 split over 2 worker processes flying at once (as `uavctl batch --workers 2` does).
+then N = 64 as 2 groups of 32, one after the other in one process and at once in 2 worker processes
+(as `uavctl batch --workers 2` does).
 With --record it writes docs/lockstep.json and the README's lockstep block (tools/lockstep_doc.py).
 """
 
@@ -124,19 +125,30 @@ def _timed_group(controller: str, seeds: range) -> tuple[float, float, float]:
     return t0, time.monotonic(), sum(sim_s)
 
 
+def _one_after_another(controller: str, chunks: list[range]) -> tuple[float, float, float]:
+    """In a worker process: the groups `chunks` one after the other, timed as `_timed_group` times one."""
+    spans = [_timed_group(controller, seeds) for seeds in chunks]
+    return spans[0][0], spans[-1][1], sum(sim for *_, sim in spans)
+
+
 def lockstep_processes(controller: str, n: int = 64, workers: int = 2) -> dict[str, float]:
-    """n flights split over `workers` processes flying at once (as `uavctl batch --workers` does), each
-    one lockstep group on one MuJoCo thread: the per-vehicle real-time factor over the processes' span."""
+    """n flights as `workers` lockstep groups of n/workers (one MuJoCo thread each), flown one after the other
+    in one process, then at once in `workers` processes (as `uavctl batch --workers` does): the per-vehicle
+    real-time factor of each, over its span, and the gain of the second."""
     chunks = [range(w, n, workers) for w in range(workers)]
+    model = str(load_scenario(LOCKSTEP_SCENARIO).vehicle.model)
     with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         list(pool.map(_timed_group, [controller] * workers, [range(2)] * workers))  # loads the kernels
-        raw = raw_rtf(str(load_scenario(LOCKSTEP_SCENARIO).vehicle.model), 5.0)
+        raw = raw_rtf(model, 5.0)
+        t0, t1, sim = pool.submit(_one_after_another, controller, chunks).result()
+        one = sim / (t1 - t0)
         spans = list(pool.map(_timed_group, [controller] * workers, chunks))
-        raw_after = raw_rtf(str(load_scenario(LOCKSTEP_SCENARIO).vehicle.model), 5.0)
+        raw_after = raw_rtf(model, 5.0)
     wall = max(e for _, e, _ in spans) - min(s for s, _, _ in spans)
     rtf = sum(sim for *_, sim in spans) / wall
-    return {"n": n, "workers": workers, "rtf_per_vehicle": rtf, "wall_s": wall, "raw_rtf": (raw + raw_after) / 2,
-            "ratio": rtf / ((raw + raw_after) / 2)}
+    raw_mean = (raw + raw_after) / 2
+    return {"n": n, "workers": workers, "one_process_rtf": one, "rtf_per_vehicle": rtf, "wall_s": wall,
+            "raw_rtf": raw_mean, "ratio": rtf / raw_mean, "gain": rtf / one}
 
 
 def lockstep_sweep(controller: str) -> dict:
@@ -158,8 +170,8 @@ def lockstep_sweep(controller: str) -> dict:
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
     p = lockstep_processes(controller)
-    print(f"N={p['n']:4d} on {p['workers']} processes: per vehicle {p['rtf_per_vehicle']:6.1f}x "
-          f"real time, ratio {p['ratio']:.3f}", flush=True)
+    print(f"N={p['n']:4d} as {p['workers']} groups: one after the other {p['one_process_rtf']:6.1f}x, at once in "
+          f"{p['workers']} processes {p['rtf_per_vehicle']:6.1f}x real time per vehicle ({p['gain']:.2f}x)", flush=True)
     stack_rtf(scn, controller)  # untimed: the solo path's first flight in a process loads its kernels
     solo = statistics.median(stack_rtf(scn, controller) / raw_rtf(scn.vehicle.model, 5.0) for _ in range(3))
     return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,

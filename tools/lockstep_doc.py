@@ -49,10 +49,11 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     ok2 = "reached" if gain >= TARGET_THREADS else "not reached"
     procs = doc.get("processes")
     on_two = "" if procs is None else (
-        f" Two worker processes of {procs['n'] // procs['workers']} flights each, flying at once (as "
-        f"`uavctl batch --workers 2` does), ran at {procs['rtf_per_vehicle']:.1f}× real time per vehicle, "
-        f"{procs['rtf_per_vehicle'] / one['rtf_per_vehicle']:.2f}× one process of {one['n']}: the second core "
-        "pays through processes, not through MuJoCo's threads, while the stages run in Python under its lock.")
+        f" {procs['workers']} groups of {procs['n'] // procs['workers']} flights ran at "
+        f"{procs['one_process_rtf']:.1f}× real time per vehicle one after the other in one process, and at "
+        f"{procs['rtf_per_vehicle']:.1f}× at once in {procs['workers']} worker processes (as `uavctl batch "
+        f"--workers {procs['workers']}` does): {procs['gain']:.2f}×. A second core pays through processes, not "
+        "through MuJoCo's threads, while the stages run in Python under its global lock.")
     lines += [
         "",
         f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step` "
