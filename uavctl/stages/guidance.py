@@ -90,7 +90,8 @@ class Guidance:
 
     def _next_tick(self, k: int) -> int:
         """The next tick after k at which `step` has work: a z_sp read, a schedule step, a position update."""
-        nxt = (k // self._p_pos + 1) * self._p_pos if self._position_mode else math.inf  # next multiples of k
+        # the periods' next multiples after k (`_next_multiple`, written out: this runs at every visited tick)
+        nxt = (k // self._p_pos + 1) * self._p_pos if self._position_mode else math.inf
         if self._plan is None:
             nxt = min(nxt, (k // self._p_hgt + 1) * self._p_hgt, (k // self._p_log + 1) * self._p_log)
             if self._next_att_t < math.inf:
