@@ -29,6 +29,7 @@ import multiprocessing
 import os
 import statistics
 import time
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
@@ -46,14 +47,15 @@ from uavctl.scenario import Scenario, load_scenario
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def raw_rtf(model_path: str, sim_s: float) -> float:
+def raw_rtf(model_path: str, sim_s: float, clock: Callable[[], float] = time.perf_counter) -> float:
+    """Raw `mj_step`'s real-time factor on the model over `sim_s` simulated seconds, timed by `clock`."""
     plant = Plant(model_path)
     n = round(sim_s * plant.physics_hz)
     m, d = plant.model, plant.data
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(n):
         mujoco.mj_step(m, d)
-    return sim_s / (time.perf_counter() - t0)
+    return sim_s / (clock() - t0)
 
 
 def stack_rtf(scn: Scenario, controller: str) -> float:

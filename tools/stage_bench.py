@@ -20,7 +20,7 @@ from collections import Counter
 from collections.abc import Callable
 from contextlib import contextmanager
 
-from bench import LOCKSTEP_DURATION_S, LOCKSTEP_SCENARIO  # tools/bench.py
+from bench import LOCKSTEP_DURATION_S, LOCKSTEP_SCENARIO, raw_rtf  # tools/bench.py
 from machine import cpu_model
 
 from uavctl.estimation import make_altitude_estimators
@@ -28,7 +28,6 @@ from uavctl.flight import Flight
 from uavctl.lockstep import LockstepFlight, LockstepGroup
 from uavctl.lockstep.fast import FastPath
 from uavctl.lockstep.physics import BatchPhysics
-from uavctl.mujoco_env import mujoco
 from uavctl.plant import Plant
 from uavctl.scenario import load_scenario
 from uavctl.sensors import SensorSuite
@@ -51,16 +50,6 @@ STAGES = [
 
 
 CLOCK = time.process_time
-
-
-def raw_rtf(model_path: str, sim_s: float) -> float:
-    """Raw `mj_step`'s real-time factor on the model, in CPU time."""
-    plant = Plant(model_path)
-    m, d = plant.model, plant.data
-    t0 = CLOCK()
-    for _ in range(round(sim_s * plant.physics_hz)):
-        mujoco.mj_step(m, d)
-    return sim_s / (CLOCK() - t0)
 
 
 @contextmanager
@@ -123,9 +112,9 @@ def measure(n: int, controller: str, repeats: int) -> dict:
     model = load_scenario(LOCKSTEP_SCENARIO).vehicle.model
     best: dict = {}
     for _ in range(repeats):
-        raw = raw_rtf(model, 2.0)
+        raw = raw_rtf(model, 2.0, CLOCK)
         cpu, sim, spent = fly(n, controller, False)
-        raw = max(raw, raw_rtf(model, 2.0))
+        raw = max(raw, raw_rtf(model, 2.0, CLOCK))
         per_ms = 1e6 / (sim * 1e3)  # s -> us per vehicle and simulated ms
         glue = (cpu - sum(spent[k] for k in EXCLUDED)) * per_ms
         ratio = sim / cpu / raw
