@@ -615,21 +615,33 @@ def test_ctrl_c_between_submit_and_in_flight_still_records_the_run(two_scenarios
     assert flown and {r["run_dir"] for r in batch.read_summary(out)} == flown
 
 
-class CancelsEverySecondTask(ThreadPoolExecutor):
-    """A pool that cancels every second task it is handed before it runs (as a Dask scheduler may)."""
+class HandsOverOtherFutures(ThreadPoolExecutor):
+    """A one-thread pool that counts the tasks it is handed; `instead(n)` may give another future for the
+    n-th (1-based), which then does not run."""
 
     def __init__(self) -> None:
         super().__init__(1)
         self.submitted = 0
 
+    def instead(self, n: int) -> Future | None:
+        return None
+
     def submit(self, fn, /, *args, **kwargs):
         self.submitted += 1
-        if self.submitted % 2 == 0:
-            fut: Future = Future()
-            fut.cancel()
-            fut.set_running_or_notify_cancel()  # as an executor does: the waiters see it done
-            return fut
-        return super().submit(fn, *args, **kwargs)
+        fut = self.instead(self.submitted)
+        return fut if fut is not None else super().submit(fn, *args, **kwargs)
+
+
+class CancelsEverySecondTask(HandsOverOtherFutures):
+    """A pool that cancels every second task it is handed before it runs (as a Dask scheduler may)."""
+
+    def instead(self, n: int) -> Future | None:
+        if n % 2:
+            return None
+        fut: Future = Future()
+        fut.cancel()
+        fut.set_running_or_notify_cancel()  # as an executor does: the waiters see it done
+        return fut
 
 
 def test_a_task_the_executor_cancels_is_an_error_row_not_lost(two_scenarios, tmp_path):
@@ -649,19 +661,16 @@ class CtrlCWhileReadingAResult(Future):
         raise KeyboardInterrupt
 
 
-class HandsOverOneInterruptedResult(ThreadPoolExecutor):
-    def __init__(self) -> None:
-        super().__init__(1)
-        self.submitted = 0
+class HandsOverOneInterruptedResult(HandsOverOtherFutures):
+    """A pool whose second task is one whose result is read as a Ctrl-C lands."""
 
-    def submit(self, fn, /, *args, **kwargs):
-        self.submitted += 1
-        if self.submitted == 2:
-            fut = CtrlCWhileReadingAResult()
-            fut.set_running_or_notify_cancel()
-            fut.set_result(None)
-            return fut
-        return super().submit(fn, *args, **kwargs)
+    def instead(self, n: int) -> Future | None:
+        if n != 2:
+            return None
+        fut = CtrlCWhileReadingAResult()
+        fut.set_running_or_notify_cancel()
+        fut.set_result(None)
+        return fut
 
 
 def test_a_ctrl_c_while_a_result_is_read_interrupts_the_batch(two_scenarios, tmp_path):
