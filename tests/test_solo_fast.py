@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from uavctl.flight import Flight
-from uavctl.noise import BiasedWhite
+from uavctl.noise import BiasedWhite, block_row
 from uavctl.rng import stream
 from uavctl.scenario import load_scenario
 
@@ -73,3 +73,8 @@ def test_skip_is_m_advances_across_blocks():
         row_b = b.advance()
         assert row_b == a.advance()
         np.testing.assert_array_equal(a.total, b.total)
+
+
+def test_block_row_is_the_row_each_sample_reads():
+    noise = BiasedWhite(stream(7, "t"), [0.1] * 6, [0.2] * 6, [0.01] * 6)
+    assert [block_row(c) for c in range(3000)] == [noise.advance() for _ in range(3000)]

@@ -27,6 +27,31 @@ def _block_sizes() -> Iterator[int]:
         n = min(2 * n, BLOCK)
 
 
+def _ramp() -> int:
+    """How many samples the growing first blocks (the sizes below BLOCK) hold together."""
+    total = 0
+    for size in _block_sizes():
+        if size == BLOCK:
+            return total
+        total += size
+    raise AssertionError("unreachable: the sizes reach BLOCK")
+
+
+_RAMP = _ramp()
+
+
+def block_row(c: int) -> int:
+    """The row of sample c (0-based) in its block (`_block_sizes`): the lockstep kernel reads a flight's
+    pre-drawn rows without drawing them."""
+    if c >= _RAMP:  # past the growing blocks: every block is BLOCK rows
+        return (c - _RAMP) % BLOCK
+    for size in _block_sizes():
+        if c < size:
+            return c
+        c -= size
+    raise AssertionError("unreachable: the sizes never end")
+
+
 def white_sigma(density: float, rate_hz: float) -> float:
     """Per-sample σ of white noise with spectral density `density` (unit/√Hz) sampled at `rate_hz`.
 

@@ -43,7 +43,7 @@ from uavctl.estimation.attitude import (
 )
 from uavctl.flight import Flight
 from uavctl.jit import kernel
-from uavctl.noise import BLOCK
+from uavctl.noise import BLOCK, block_row
 from uavctl.sensors import _IMU_ROWS, SensorSuite, _imu_clean
 
 PID, ADRC, LADRC = 1, 2, 3  # attitude controllers with a kernel (0: none, the vehicle is always visited in Python)
@@ -75,28 +75,6 @@ F_COLLECTIVE = 0  # N, the height controller's collective
 F_SUM_UP, F_SUM_X, F_SUM_Y = 1, 2, 3  # the estimator sums of the world accelerations
 F_EST_T = 4  # s, the AHRS estimate's time
 N_FLOATS = 5
-
-
-def _ramp() -> int:
-    """How many samples the growing first noise blocks (16, 32, ... below BLOCK) hold together."""
-    total, n = 0, 16
-    while n < BLOCK:
-        total, n = total + n, 2 * n
-    return total
-
-
-_RAMP = _ramp()
-
-
-def noise_row(c: int) -> int:
-    """The row of IMU sample c (0-based) in its noise block (uavctl.noise: blocks of 16, 32, ..., BLOCK)."""
-    if c >= _RAMP:  # past the growing blocks: every block is BLOCK rows
-        return (c - _RAMP) % BLOCK
-    n = 16
-    while c >= n:
-        c -= n
-        n = min(2 * n, BLOCK)
-    return c
 
 
 def _tick(x: float) -> int:
@@ -298,7 +276,7 @@ class FastPath:
         for p in self._quiet:
             if k % p == 0:
                 return -1
-        row = noise_row(k // self._p_imu)
+        row = block_row(k // self._p_imu)
         return row if row else -1
 
     def tick(self, k: int, t: float, row: int, flying: bool, ids: np.ndarray) -> np.ndarray:
