@@ -381,14 +381,18 @@ class Plant:
             sd.item(self._range_adr),
         )
 
-    def truth_lists(self) -> tuple[list[float], list[float], tuple[float, float, float], list[float], list[float]]:
-        """The true position, velocity, ZYX Euler angles, body rates and quaternion now, as floats:
-        the values of `truth()` without its arrays (the logger writes them into a row at the log rate)."""
+    def truth_row(self) -> list[float]:
+        """The true position, velocity, ZYX Euler angles, body rates and quaternion now, as 16 floats in that
+        order: the values of `truth()` without its arrays (the logger writes them into a row at the log rate)."""
         sd = self._sensordata.tolist()
         s_pos, s_vel, s_quat, s_gyro, _ = self._truth_slices
         quat = sd[s_quat]
         w, x, y, z = quat
-        return sd[s_pos], sd[s_vel], quat_to_euler(w, x, y, z), sd[s_gyro], quat
+        return [*sd[s_pos], *sd[s_vel], *quat_to_euler(w, x, y, z), *sd[s_gyro], *quat]
+
+    def rotor_thrust_list(self) -> list[float]:
+        """`rotor_thrusts_n` as floats (no array copy)."""
+        return self._act.tolist()
 
     # --- outcome -------------------------------------------------------------------------------
     def unstable(self) -> bool:

@@ -221,12 +221,16 @@ class FastPath:
         # flight i's rows of the arrays export and sync use (a view made once: indexing costs at each visit)
         self._rows = [(self.ticks[i], self.ints[i], self.floats[i], self.last_acc[i], self.sp[i], self.noise[i],
                        self.pend[i], self.est[i], self.torque[i], self.thrusts[i]) for i in range(n)]
+        # ... and its objects export and sync read or write (None: always visited in Python)
+        self._objs: list[tuple | None] = [None] * n
         for i, (f, kind) in enumerate(zip(flights, kinds, strict=True)):
             it = self.ints[i]
             it[I_KIND], it[I_BLOCKED] = kind, 0 if kind else 1
             if not kind:
                 continue
             imu = f.sensors._imu
+            self._objs[i] = (f, f.sensors, imu, imu._noise, f.navigation, f.navigation._freeze, f.bus, f.ahrs,
+                             f.disturbances, f.attitude)
             it[I_FREEZE_N] = f.ahrs.config.accel_freeze_samples
             it[I_PERIOD] = imu.period
             it[I_SD_ADDR] = int(f.plant.model.sensor("accel").adr[0])
@@ -291,12 +295,11 @@ class FastPath:
 
     def export(self, i: int) -> None:
         """After a Python visit of flight i: the state the kernel reads, from the flight's objects."""
-        tk, it, fl, last_acc, sp, noise, *_ = self._rows[i]
-        if not it[I_KIND]:
+        objs = self._objs[i]
+        if objs is None:
             return
-        f = self.flights[i]
-        suite = f.sensors
-        imu, nav, bus = suite._imu, f.navigation, f.bus
+        f, suite, imu, noise_src, nav, fr, bus, ahrs, dist, _ = objs
+        tk, it, fl, last_acc, sp, noise, *_ = self._rows[i]
         # one scalar at a time: numpy takes a tuple into a slice through an array, several times slower
         never = _NO_TICK  # for math.inf (the objects' "never"); a conditional, not a call to min
         x = imu.next_k
@@ -305,26 +308,29 @@ class FastPath:
         tk[T_SLOW] = x if x < never else never
         x = f.next_guide
         tk[T_GUIDE] = x if x < never else never
-        x = f.disturbances.next_k
+        x = dist.next_k
         tk[T_DIST] = x if x < never else never
-        fr = nav._freeze
         last = fr._last
         it[I_ROW] = it[I_ROW_EXPORTED] = imu._j
         it[I_REPEATS] = fr._repeats
-        it[I_HAS_LAST] = last is not None
         if last is not None:
+            it[I_HAS_LAST] = 1
             last_acc[0], last_acc[1], last_acc[2] = last
+        else:
+            it[I_HAS_LAST] = 0
         it[I_BLOCKED] = nav._accel_frozen
-        it[I_ALIGNED] = f.ahrs._aligned
+        it[I_ALIGNED] = ahrs._aligned
         it[I_PENDING] = 0
         it[I_EST_N] = nav._acc_n
         fl[F_COLLECTIVE] = bus.collective
-        fl[F_SUM_UP], fl[F_SUM_X], fl[F_SUM_Y] = nav._acc_up, nav._acc_x, nav._acc_y
+        fl[F_SUM_UP] = nav._acc_up
+        fl[F_SUM_X] = nav._acc_x
+        fl[F_SUM_Y] = nav._acc_y
         setpoint = bus.sp_euler
         if setpoint is not self._sp_src[i]:  # guidance sets a new array when the setpoint changes, never writes one
             self._sp_src[i] = setpoint
             sp[:] = setpoint
-        total = imu._noise.total
+        total = noise_src.total
         if total is not self._blocks[i]:  # a new noise block was drawn: the kernel reads a copy of it
             self._blocks[i] = total
             noise[: len(total)] = total
@@ -332,31 +338,29 @@ class FastPath:
     def sync(self, i: int) -> None:
         """Before a Python visit of flight i: what the kernel did since the last export, into its objects."""
         tk, it, fl, last_acc, _, _, pend, est, torque, thrusts = self._rows[i]
-        if not it[I_PENDING]:
+        ints = it.tolist()
+        m = ints[I_PENDING]
+        if not m:
             return
-        _, j0, repeats, _, _, _, m, est_n = it[:N_EXPORTED].tolist()
-        f = self.flights[i]
-        imu, nav, bus = f.sensors._imu, f.navigation, f.bus
-        imu._noise.skip(m)  # the noise rows the kernel read
+        _, _, imu, noise_src, nav, fr, bus, ahrs, _, stage = self._objs[i]  # (pending: a kernel flight)
+        j0 = ints[I_ROW_EXPORTED]
+        noise_src.skip(m)  # the noise rows the kernel read
         imu._out[j0 : j0 + m] = pend[:m]  # the readings, in the IMU's own block (a stuck axis repeats them)
         imu._j = j0 + m
         imu._next_sample = imu.next_k = tk.item(T_IMU)
-        fr = nav._freeze
-        fr._repeats = repeats
+        fr._repeats = ints[I_REPEATS]
         fr._last = tuple(last_acc.tolist())
         _, nav._acc_up, nav._acc_x, nav._acc_y, t_est = fl.tolist()  # the F_* slots, in order
-        nav._acc_n = est_n
-        if it[I_FROZE]:  # the accelerometer froze at the last fast tick
+        nav._acc_n = ints[I_EST_N]
+        if ints[I_FROZE]:  # the accelerometer froze at the last fast tick
             it[I_FROZE] = 0
             nav._accel_frozen = True
             if nav._ekf is not None:
                 nav._ekf.set_accel_stuck(True)
-        o = est.copy()
-        f.ahrs._out = o
+        o = ahrs._out = est.copy()
         att = bus.att = _message(t_est, o, o.item(_O_ACC_W + 2), "ahrs")
-        if it[I_CONTROLLED]:  # attitude control ran (not in the hold phase)
+        if ints[I_CONTROLLED]:  # attitude control ran (not in the hold phase)
             it[I_CONTROLLED] = 0
-            stage = f.attitude
             stage._att, stage._stale = att, 0
             bus.torque = torque.copy()
             bus.thrusts = thrusts.copy()

@@ -13,9 +13,11 @@ import math
 import numpy as np
 
 from uavctl.control.position import PositionController, WaypointPlan, yaw_toward
-from uavctl.flightlog import COL
 from uavctl.scenario import SetpointsConfig, altitude_at
 from uavctl.stages.bus import Bus, Schedule
+from uavctl.stages.logger import column_run
+
+_SP = column_run("sp_pos_w", "sp_euler")  # the columns `Guidance.log` writes
 
 
 class Guidance:
@@ -39,6 +41,8 @@ class Guidance:
     ) -> None:
         self.bus = bus
         self._sp = setpoints
+        # one altitude point: altitude_at gives its height at every t
+        self._z_const = setpoints.altitude[0].z_m if len(setpoints.altitude) == 1 else None
         self._schedule = attitude_schedule
         self._att_i = 0
         self._next_att_t = attitude_schedule[0][0] if attitude_schedule else math.inf  # time of the next step
@@ -65,7 +69,7 @@ class Guidance:
         plan = self._plan
         if plan is None:
             if k % self._p_hgt == 0 or k % self._p_log == 0:  # the only ticks that read z_sp
-                bus.z_sp = altitude_at(self._sp, t)
+                bus.z_sp = self._z_const if self._z_const is not None else altitude_at(self._sp, t)
             while t >= self._next_att_t:
                 self.reference = np.array(self._schedule[self._att_i][1])
                 if self._override is None:
@@ -82,7 +86,8 @@ class Guidance:
                 bus.sp_xy = np.array([wx, wy])
                 if self._path_yaw:
                     yaw_sp = yaw_toward(x, y, wx, wy, self.reference[2])
-            roll_sp, pitch_sp = self._position(bus.sp_xy, hor, bus.att.euler_rad[2])
+            # floats, not numpy scalars (their arithmetic is several times slower; the same IEEE results)
+            roll_sp, pitch_sp = self._position(bus.sp_xy.tolist(), hor, bus.att.euler_rad.item(2))
             self.reference = np.array([roll_sp, pitch_sp, yaw_sp])
             if self._override is None:
                 bus.sp_euler = self.reference
@@ -107,9 +112,7 @@ class Guidance:
 
     def log(self, row: list) -> None:
         bus = self.bus
-        x, y = bus.sp_xy.tolist()
-        row[COL.sp_pos_w] = [x, y, bus.z_sp]
-        row[COL.sp_euler] = bus.sp_euler.tolist()
+        row[_SP] = [*bus.sp_xy.tolist(), bus.z_sp, *bus.sp_euler.tolist()]  # sp_pos_w, sp_euler
 
 
 def _next_multiple(k: int, period: int) -> int:

@@ -15,16 +15,22 @@ from collections.abc import Mapping
 from uavctl.estimation import AltitudeEstimator, heights
 from uavctl.estimation.attitude import AccelFreeze, Ahrs, TruthAttitude
 from uavctl.estimation.horizontal import HorizontalEstimator
-from uavctl.flightlog import COL, HEIGHT_PREFIX, HEIGHT_SOURCES, Columns
+from uavctl.flightlog import HEIGHT_PREFIX, HEIGHT_SOURCES, Columns
 from uavctl.gnss.receiver import FIX_NAMES
 from uavctl.messages import FIX_CODES, AltitudeEstimate, GnssSample, HeightSample, Measurements
 from uavctl.plant import Plant
 from uavctl.stages.bus import Bus
+from uavctl.stages.logger import column_run
 
 MOTION_ACC_ALPHA = 0.1  # low-pass of the AHRS's motion acceleration per estimator step (tau ~0.1 s at 100 Hz)
 _SOURCE_CODE = {name: i for i, name in enumerate(HEIGHT_SOURCES)}
 _FIX_STATE = {name: i for i, name in enumerate(FIX_NAMES)}  # GnssStatus.fix_type -> the log's code
 _GNSS_USE = {"none": 0, "fused": 1, "rejected": 2, "spoofed": 3}  # HorizontalEstimate.gnss_use
+# the columns HeightObservations.log and Navigation.log write, each run in one assignment
+_MEAS = column_run("meas_baro_z", "meas_gnss_z", "meas_gnss_fix", "meas_range_z", "meas_gnss_xy", "gnss_fix_state",
+                   "gnss_cn0", "gnss_agc", "gnss_hacc", "gnss_vacc")
+_EST = column_run("est_gnss_use", "est_z", "est_vz", "est_z_std", "est_vz_std", "est_source", "est_euler",
+                  "est_pos_xy")
 
 
 class HeightObservations:
@@ -68,18 +74,9 @@ class HeightObservations:
         return out
 
     def log(self, row: list) -> None:
-        c = COL
-        row[c.meas_baro_z] = self.baro_z
-        row[c.meas_gnss_z] = self.gnss_z
-        row[c.meas_gnss_fix] = self.fix
-        row[c.meas_range_z] = self.range_z
-        x, y, fix, cn0, agc, hacc, vacc = self.receiver
-        row[c.meas_gnss_xy] = [x, y]
-        row[c.gnss_fix_state] = fix
-        row[c.gnss_cn0] = cn0
-        row[c.gnss_agc] = agc
-        row[c.gnss_hacc] = hacc
-        row[c.gnss_vacc] = vacc
+        # meas_baro_z, meas_gnss_z, meas_gnss_fix, meas_range_z, then the receiver's: meas_gnss_xy, gnss_fix_state,
+        # gnss_cn0, gnss_agc, gnss_hacc, gnss_vacc
+        row[_MEAS] = [self.baro_z, self.gnss_z, self.fix, self.range_z, *self.receiver]
         self.baro_z = self.gnss_z = self.range_z = math.nan
         self.fix = 0
 
@@ -209,17 +206,11 @@ class Navigation:
         return self._health_row
 
     def log(self, row: list) -> None:
-        c, bus = COL, self.bus
-        alt = bus.alt
+        bus = self.bus
+        alt, hor = bus.alt, bus.hor
         self.heights.log(row)
-        row[c.est_z] = alt.z_m
-        row[c.est_vz] = alt.vz_mps
-        row[c.est_z_std] = alt.z_std_m
-        row[c.est_vz_std] = alt.vz_std_mps
-        row[c.est_source] = _SOURCE_CODE[alt.source]
-        row[c.est_euler] = bus.att.euler_rad.tolist()
-        row[c.est_pos_xy] = bus.hor.pos_xy_m.tolist()
-        row[c.est_gnss_use] = _GNSS_USE[bus.hor.gnss_use]
+        row[_EST] = [_GNSS_USE[hor.gnss_use], alt.z_m, alt.vz_mps, alt.z_std_m, alt.vz_std_mps,
+                     _SOURCE_CODE[alt.source], *bus.att.euler_rad.tolist(), *hor.pos_xy_m.tolist()]
         for col, est in self._height_cols:
             row[col] = est.estimate().z_m
 
