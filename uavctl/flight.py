@@ -218,6 +218,7 @@ class Flight:
             live(log) if live else None,
             s.log,
         )
+        self.visit_before, self.visit_after = self._split_visit()
         self.visit = self._visitor()
         return log
 
@@ -297,17 +298,30 @@ class Flight:
         """The stages of one visited tick k, in their order, as one call: `visit(k)` is True once the
         flight is over (an outcome, or the last tick). The physics step after it is the caller's (the
         solo loop's `plant.step`, or a lockstep group's batch step)."""
+        before, after, attitude = self.visit_before, self.visit_after, self.attitude.step
+
+        def visit(k: int) -> bool:
+            if before(k):
+                attitude()
+            return after(k)
+
+        return visit
+
+    def _split_visit(self) -> tuple[Callable[[int], bool], Callable[[int], bool]]:
+        """Tick k's stages before attitude control, `before(k)` (True when attitude control is due), and
+        after it, `after(k)` (the logger and the outcome; True once the flight is over). A lockstep group
+        calls them around one vectorized attitude call for all its flights (uavctl.lockstep.group)."""
         s, plant = self.schedule, self.plant
         dt, end, hold = s.dt_s, s.n_ticks, s.hold_ticks
         p_est, p_hgt, p_att, p_log = s.estimator, s.height, s.attitude, s.log
         # the stages' calls, bound once (an attribute lookup per call adds up at 500 Hz)
         poll, disturb = self.sensors.poll, self.disturbances.apply
         sense, estimate, guide = self.navigation.sense, self.navigation.estimate, self.guidance.step
-        height, attitude, write = self.height.step, self.attitude.step, self.logger.write
+        height, write = self.height.step, self.logger.write
         outcome_of, start = self._outcome, self._start_xyz
         next_guide = 0  # the next tick at which guidance has work
 
-        def visit(k: int) -> bool:
+        def before(k: int) -> bool:
             nonlocal next_guide
             t = k * dt
             meas = poll(k)  # sensing: sensors (+ interference)
@@ -324,11 +338,14 @@ class Flight:
             if flying:
                 if k % p_hgt == 0:
                     height()
-                if k % p_att == 0:
-                    attitude()
+                return k % p_att == 0
+            return False
+
+        def after(k: int) -> bool:
             if k % p_log == 0:
+                t = k * dt
                 pos, vel = write(t)
-                outcome = outcome_of(pos, vel, start) if flying else None
+                outcome = outcome_of(pos, vel, start) if k >= hold else None
                 if outcome is not None:
                     log = self.log
                     log.outcome, log.outcome_cause = outcome
@@ -340,7 +357,7 @@ class Flight:
                 return True
             return False
 
-        return visit
+        return before, after
 
     def finish(self) -> FlightLog:
         """Close the flight (flying it to the end if needed) and return its log, trimmed to the rows written."""

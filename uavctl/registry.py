@@ -39,12 +39,16 @@ class PluginError(ValueError):
 
 
 class Registry:
-    """Named classes of one kind: `required` are the methods every class must have."""
+    """Named classes of one kind: `required` are the methods every class must have; a class with a true
+    `vectorized` attribute must have `vectorized_required` instead (its (N, ...) protocol, docs/plugins.md)."""
 
-    def __init__(self, kind: str, group: str, required: Iterable[str]) -> None:
+    def __init__(
+        self, kind: str, group: str, required: Iterable[str], vectorized_required: Iterable[str] | None = None
+    ) -> None:
         self.kind = kind  # "attitude controller"
         self.group = group  # entry-point group
         self.required = tuple(required)
+        self.vectorized_required = None if vectorized_required is None else tuple(vectorized_required)
         self._registered: dict[str, type | str] = {}  # name -> class, or its "module:Class" (not yet imported)
         self._loaded: dict[str, type] = {}  # imported classes by name (registered, module:Class, entry points)
         self._entry_points: dict[str, metadata.EntryPoint] | None = None
@@ -120,7 +124,8 @@ class Registry:
         """A class with every required method, or a PluginError naming what is missing."""
         if not isinstance(cls, type):
             raise PluginError(f"{self.kind} {name!r}: {_qualname(cls)} is not a class")
-        missing = [m for m in self.required if not callable(getattr(cls, m, None))]
+        required = self.vectorized_required if is_vectorized(cls) and self.vectorized_required else self.required
+        missing = [m for m in required if not callable(getattr(cls, m, None))]
         if missing:
             raise PluginError(f"{self.kind} {name!r} ({_qualname(cls)}): missing method {', '.join(missing)}")
 
@@ -128,6 +133,11 @@ class Registry:
         if self._entry_points is None:
             self._entry_points = {ep.name: ep for ep in metadata.entry_points(group=self.group)}
         return self._entry_points
+
+
+def is_vectorized(cls: Any) -> bool:
+    """Whether a class declares the vectorized protocol: a class attribute `vectorized = True`."""
+    return getattr(cls, "vectorized", False) is True
 
 
 def _qualname(obj: Any) -> str:
@@ -186,8 +196,11 @@ def _import_class(kind: str, spec: str, name: str) -> type:
     return obj
 
 
-ATTITUDE_CONTROLLERS = Registry("attitude controller", "uavctl.attitude_controllers", ("update", "reset"))
-"""Attitude controllers: constructed with keywords dt_s, inertia_kg_m2, mass_kg, params (docs/plugins.md)."""
+ATTITUDE_CONTROLLERS = Registry(
+    "attitude controller", "uavctl.attitude_controllers", ("update", "reset"), ("update_many", "reset")
+)
+"""Attitude controllers: constructed with keywords dt_s, inertia_kg_m2, mass_kg, params (docs/plugins.md); a
+vectorized one (`vectorized = True`) serves N vehicles with `update_many`."""
 
 ALTITUDE_ESTIMATORS = Registry("altitude estimator", "uavctl.altitude_estimators", ("reset", "estimate", "step"))
 """Altitude estimators: constructed with the keyword params; the AltitudeEstimator protocol."""

@@ -10,8 +10,8 @@ mass_kg, params.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Protocol
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -37,6 +37,28 @@ class AttitudeController(Protocol):
     def reset(self) -> None:
         """Forget all state."""
         ...
+
+
+class AttitudeEstimates(NamedTuple):
+    """The attitude estimates of n vehicles as (n, ...) arrays (row j: vehicle j of the call), the input of a
+    vectorized controller's `update_many` (docs/plugins.md). The fields of `AttitudeEstimate`, stacked."""
+
+    t_s: np.ndarray  # (n,) s
+    quat_wb: np.ndarray  # (n, 4) w, x, y, z, body -> world
+    euler_rad: np.ndarray  # (n, 3) rad, roll, pitch, yaw
+    omega_b: np.ndarray  # (n, 3) rad/s, bias-corrected body rates
+    accel_up_mps2: np.ndarray  # (n,) m/s^2, world vertical acceleration
+
+    @classmethod
+    def stack(cls, atts: Sequence[AttitudeEstimate]) -> AttitudeEstimates:
+        """The estimates `atts` as rows (fresh arrays: the controller may keep or change them)."""
+        return cls(
+            np.array([a.t_s for a in atts], dtype=float),
+            np.array([a.quat_wb for a in atts], dtype=float),
+            np.array([a.euler_rad for a in atts], dtype=float),
+            np.array([a.omega_b for a in atts], dtype=float),
+            np.array([a.accel_up_mps2 for a in atts], dtype=float),
+        )
 
 
 # Columns of PidAttitude's (3, 3) axis rows: the angle gain, the body-rate limit and the inertia.

@@ -18,8 +18,10 @@ from uavctl.flight import Flight
 from uavctl.flightlog import FlightLog
 from uavctl.lockstep.fast import FastPath
 from uavctl.lockstep.physics import BatchPhysics, RowPlant
+from uavctl.plugins import VectorizedController, VectorRow
 from uavctl.registry import PluginError
 from uavctl.scenario import Scenario
+from uavctl.stages.control import step_many
 
 
 class LockstepFlight(Flight):
@@ -77,6 +79,8 @@ class LockstepGroup:
                 continue
             visits.append(f.visit)
             active.append(i)
+        split = self._share_vectorized(active, on_done)
+        active = [i for i in active if not flights[i].done]
         fast = self.fast = FastPath(flights, physics.ctrl, physics.sensordata) if self._fast and active else None
         if fast is not None:
             for i in active:
@@ -87,9 +91,17 @@ class LockstepGroup:
         while active:
             ended: list[int] = []  # finished (outcome, last tick, plug-in error): closed and handed on
             failed: list[int] = []  # raised: handed on with their error
+            due: list[int] = []  # flights of a shared vectorized controller whose attitude step is due
             row = fast.candidate(k, end) if fast is not None else -1
             for i in (fast.tick(k, k * dt, row, k >= hold, every).tolist() if row >= 0 else active):
                 try:
+                    parts = split[i]
+                    if parts is not None:  # never a kernel flight (a plug-in): its stages up to attitude control
+                        if parts[0](k):
+                            due.append(i)
+                        elif parts[1](k):
+                            ended.append(i)
+                        continue
                     if fast is not None:
                         fast.sync(i)
                     if visits[i](k):
@@ -103,6 +115,8 @@ class LockstepGroup:
                     flights[i].done = True
                     failed.append(i)
                     on_done(i, None, exc)
+            if due:  # their attitude control in one call per shared controller, then the rest of their tick
+                self._attitude_many(due, split, k, ended, failed, on_done)
             if ended or failed:
                 for i in ended:
                     self._finish(i, k, on_done)
@@ -124,6 +138,69 @@ class LockstepGroup:
             k += step
             if k <= hold:
                 physics.hold(ids, k + base > hold)  # the last hold lets go
+
+    def _share_vectorized(self, active: list[int], on_done: DoneFn) -> list[tuple[Callable, Callable] | None]:
+        """Flights of one vectorized plug-in (same name, period and params) fly the rows of one shared
+        instance, built here for their vehicles' inertias and masses before any of them has flown. Returns,
+        per flight, the two halves of its tick for those flights (`Flight._split_visit`), else None.
+
+        A shared instance that cannot be built ends its flights with that error (the outcome `error`).
+        """
+        flights = self.flights
+        split: list[tuple[Callable, Callable] | None] = [None] * len(flights)
+        sharing: dict[tuple, list[int]] = {}
+        for i in active:
+            c = flights[i].attitude_ctrl
+            if isinstance(c, VectorRow) and flights[i].attitude.controller is c:
+                sharing.setdefault(c.ctrl.key, []).append(i)
+        for members in sharing.values():
+            if len(members) < 2:
+                continue  # alone: its own one-vehicle instance, visited as any flight
+            first = flights[members[0]].attitude_ctrl.ctrl
+            try:
+                shared = VectorizedController(
+                    first.name, first.cls, first.dt_s,
+                    np.concatenate([flights[i].attitude_ctrl.ctrl.inertia_kg_m2 for i in members]),
+                    np.concatenate([flights[i].attitude_ctrl.ctrl.mass_kg for i in members]), first.params,
+                )
+            except PluginError as exc:
+                for i in members:
+                    flights[i].plugin_failed(exc, 0)
+                    self._finish(i, 0, on_done)
+                continue
+            for j, i in enumerate(members):
+                flights[i].attitude_ctrl.bind(shared, j)
+                split[i] = (flights[i].visit_before, flights[i].visit_after)
+        return split
+
+    def _attitude_many(self, due: list[int], split: list, k: int, ended: list[int], failed: list[int],
+                       on_done: DoneFn) -> None:
+        """Tick k's attitude step of the flights `due` (each past `before(k)`), one call per shared
+        controller (`stages.control.step_many`), then their `after(k)`, in plan order."""
+        flights = self.flights
+        calls: dict[int, list[int]] = {}
+        for i in due:
+            calls.setdefault(id(flights[i].attitude_ctrl.ctrl), []).append(i)
+        errors: dict[int, PluginError | None] = {}
+        for members in calls.values():
+            ctrl = flights[members[0]].attitude_ctrl.ctrl
+            stages = [flights[i].attitude for i in members]
+            rows = [flights[i].attitude_ctrl.row for i in members]
+            errors.update(zip(members, step_many(ctrl, stages, rows), strict=True))
+        for i in due:
+            try:
+                err = errors[i]
+                if err is not None:
+                    raise err
+                if split[i][1](k):
+                    ended.append(i)
+            except PluginError as exc:
+                flights[i].plugin_failed(exc, k)
+                ended.append(i)
+            except Exception as exc:
+                flights[i].done = True
+                failed.append(i)
+                on_done(i, None, exc)
 
     def _rows(self, active: list[int]) -> tuple[np.ndarray | None, np.ndarray]:
         """The simulations to step (None for all of them: the cheaper call) and the flights' indices, of the

@@ -1,19 +1,23 @@
 """Which runs of a sweep can fly in lockstep, and in which groups.
 
-A run can join a group when its attitude controller and altitude estimator are built-ins (a Python
-plug-in takes the per-flight path); runs group by model file, rates, hold and duration (the engine splits
-a group further by the exact schedule, which sensor latencies and delay events also set). Groups are at
+A run can join a group when its altitude estimator is a built-in and its attitude controller a built-in or a
+vectorized plug-in (docs/plugins.md; one group per plug-in and params, so that the group makes one call for
+all of its vehicles); other plug-ins take the per-flight path. Runs group by model file, rates, hold and
+duration (the engine splits a group further by the exact schedule, which sensor latencies and delay events
+also set). Groups are at
 most `size` runs, and small enough that every worker gets TASKS_PER_WORKER of them: the flights of a group
 end together, so smaller groups keep the summary, the progress and Ctrl-C following the runs.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Sequence
 from typing import Protocol, TypeVar
 
-from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH
+from uavctl.plugins import params_of
+from uavctl.registry import ALTITUDE_ESTIMATORS, ATTITUDE_CONTROLLERS, TRUTH, PluginError, is_vectorized
 from uavctl.scenario import Scenario
 
 
@@ -31,12 +35,20 @@ TASKS_PER_WORKER = 8
 
 def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None:
     """The runs with one key can fly in one group; None: this run takes the per-flight path."""
-    if not ATTITUDE_CONTROLLERS.is_builtin(controller):
-        return None
     if estimator != TRUTH and not ALTITUDE_ESTIMATORS.is_builtin(estimator):
         return None
     v = scn.vehicle
-    return (str(v.model), scn.rates_hz.model_dump_json(), v.hold_s, scn.duration_s)
+    key = (str(v.model), scn.rates_hz.model_dump_json(), v.hold_s, scn.duration_s)
+    if ATTITUDE_CONTROLLERS.is_builtin(controller):
+        return key
+    try:
+        vectorized = is_vectorized(ATTITUDE_CONTROLLERS.get(controller))
+    except PluginError:  # the per-flight path reports it
+        return None
+    if not vectorized:
+        return None
+    params = params_of(scn.controller, controller, ATTITUDE_CONTROLLERS)
+    return (*key, controller, json.dumps(params, sort_keys=True, default=repr))
 
 
 def plan_groups(runs: Sequence[R], size: int, workers: int = 1) -> list[list[R]]:

@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Protocol, runtime_checkable
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from uavctl.control.attitude import AttitudeController
+from uavctl.control.attitude import AttitudeController, AttitudeEstimates
 from uavctl.control.height import HeightController
 from uavctl.control.mixer import Mixer
 from uavctl.flightlog import COL
+from uavctl.messages import AttitudeEstimate
+from uavctl.plugins import VectorizedController
+from uavctl.registry import PluginError
 from uavctl.stages.bus import Bus
 
 
@@ -87,26 +90,78 @@ class AttitudeControl:
         self._feedback = controller.applied if isinstance(controller, AppliedTorqueObserver) else None
 
     def step(self) -> None:
+        att = self.due()
+        if att is not None:
+            applied = self.command(self._update(self.bus.sp_euler, att))
+            if applied is not None:  # observer-based controllers are told the torque after saturation
+                self._feedback(applied)
+
+    def due(self) -> AttitudeEstimate | None:
+        """The estimate to control on at this tick, or None in an IMU gap (class docstring), where the zero
+        torque is mixed and applied and the controller is not run."""
         bus = self.bus
         att = bus.att
         if att is self._att:
             self._stale += 1
-            if self._stale > self._imu_period_steps:  # an IMU gap: hold (class docstring)
+            if self._stale > self._imu_period_steps:  # an IMU gap: hold
                 bus.torque = np.zeros(3)
                 bus.thrusts = self._mix(bus.collective, bus.torque)
                 self._apply(bus.thrusts)
-                return
+                return None
         else:
             self._att, self._stale = att, 0
-        torque = bus.torque = self._update(bus.sp_euler, att)
-        feedback = self._feedback
-        if feedback is not None:  # observer-based controllers are told the torque after saturation
+        return att
+
+    def command(self, torque: np.ndarray) -> np.ndarray | None:
+        """The controller's torque onto the bus, mixed and applied; the torque the saturated thrusts produce
+        for an observer-based controller (to be fed back), else None."""
+        bus = self.bus
+        bus.torque = torque
+        if self._feedback is not None:
             bus.thrusts, applied = self._mix_with_applied(bus.collective, torque)
-            feedback(applied)
-        else:
-            bus.thrusts = self._mix(bus.collective, torque)
+            self._apply(bus.thrusts)
+            return applied
+        bus.thrusts = self._mix(bus.collective, torque)
         self._apply(bus.thrusts)
+        return None
 
     def log(self, row: list) -> None:
         row[COL.cmd_torque_b] = self.bus.torque.tolist()
         row[COL.rotor_cmd] = self.bus.thrusts.tolist()
+
+
+def step_many(ctrl: VectorizedController, stages: Sequence[AttitudeControl], rows: Sequence[int]) -> list[Any]:
+    """`AttitudeControl.step` of several vehicles of one vectorized controller `ctrl` (stage j flies its row
+    rows[j]) with one `update_many` call, and one `applied_many` for an observer: each vehicle's IMU-gap rule
+    and mixer are its stage's own, as in `step`. Returns, per stage, None or the PluginError that ends its
+    flight: a non-finite torque row fails its vehicle alone; a raising call fails every vehicle in it.
+
+    A vehicle in an IMU gap is not in the call, so a flight's calls are those it would get flown alone.
+    """
+    errors: list[Any] = [None] * len(stages)
+    due = [(j, att) for j, stage in enumerate(stages) if (att := stage.due()) is not None]
+    if not due:
+        return errors
+    index = np.array([rows[j] for j, _ in due])
+    setpoints = np.array([stages[j].bus.sp_euler for j, _ in due], dtype=float)
+    try:
+        torque, finite = ctrl.update(index, setpoints, AttitudeEstimates.stack([att for _, att in due]))
+    except PluginError as exc:
+        for j, _ in due:
+            errors[j] = exc
+        return errors
+    told: list[tuple[int, int, np.ndarray]] = []  # (stage, row of the call, applied torque) for the feedback
+    for r, (j, _) in enumerate(due):
+        if not finite[r]:
+            errors[j] = ctrl.not_finite(torque[r])
+            continue
+        applied = stages[j].command(torque[r])
+        if applied is not None:
+            told.append((j, r, applied))
+    if told:
+        try:
+            ctrl.applied(index[[r for _, r, _ in told]], np.array([a for _, _, a in told]))
+        except PluginError as exc:
+            for j, _, _ in told:
+                errors[j] = exc
+    return errors
