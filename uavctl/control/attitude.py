@@ -28,6 +28,8 @@ class AttitudeController(Protocol):
     Constructed with keyword arguments dt_s (s, its period), inertia_kg_m2 ((3,) diagonal), mass_kg and
     params (the scenario's settings for it; {} if none). Observer-based controllers may also have
     `applied(torque_b)`, the optional part of the protocol (uavctl.stages.control.AppliedTorqueObserver).
+    A plug-in may instead serve n vehicles in one call (`vectorized = True`, `update_many` on
+    `AttitudeEstimates`; docs/plugins.md); a flight then flies one row of it (uavctl.plugins.VectorRow).
     """
 
     def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
