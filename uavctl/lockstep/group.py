@@ -5,6 +5,10 @@ solo flight runs, or at the IMU-rate ticks where nothing else is due the fast ke
 which calls the same kernels on the same state; so each flight's result is bit-identical to flying it alone.
 Then one `BatchPhysics.step` advances all of them. A flight that ends (an outcome, the last tick, a
 failing plug-in, an exception) is masked out at once and handed to `on_done`; the others go on.
+
+Flights of one vectorized attitude-controller plug-in (docs/plugins.md) share one instance of it: their
+tick is split around attitude control (`Flight.visit_before` / `visit_after`), and the attitude step of all
+of them is one `update_many` call (`stages.control.step_many`).
 """
 
 from __future__ import annotations
@@ -181,12 +185,16 @@ class LockstepGroup:
         calls: dict[int, list[int]] = {}
         for i in due:
             calls.setdefault(id(flights[i].attitude_ctrl.ctrl), []).append(i)
-        errors: dict[int, PluginError | None] = {}
+        errors: dict[int, Exception | None] = {}  # what ends each flight's tick here (PluginError: its outcome)
         for members in calls.values():
             ctrl = flights[members[0]].attitude_ctrl.ctrl
             stages = [flights[i].attitude for i in members]
             rows = [flights[i].attitude_ctrl.row for i in members]
-            errors.update(zip(members, step_many(ctrl, stages, rows), strict=True))
+            try:
+                errs: list[Exception | None] = list(step_many(ctrl, stages, rows))
+            except Exception as exc:  # not the plug-in's (step_many returns those): these flights stop with it
+                errs = [exc] * len(members)
+            errors.update(zip(members, errs, strict=True))
         for i in due:
             try:
                 err = errors[i]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from typing import Any, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -130,7 +130,9 @@ class AttitudeControl:
         row[COL.rotor_cmd] = self.bus.thrusts.tolist()
 
 
-def step_many(ctrl: VectorizedController, stages: Sequence[AttitudeControl], rows: Sequence[int]) -> list[Any]:
+def step_many(
+    ctrl: VectorizedController, stages: Sequence[AttitudeControl], rows: Sequence[int]
+) -> list[PluginError | None]:
     """`AttitudeControl.step` of several vehicles of one vectorized controller `ctrl` (stage j flies its row
     rows[j]) with one `update_many` call, and one `applied_many` for an observer: each vehicle's IMU-gap rule
     and mixer are its stage's own, as in `step`. Returns, per stage, None or the PluginError that ends its
@@ -138,7 +140,7 @@ def step_many(ctrl: VectorizedController, stages: Sequence[AttitudeControl], row
 
     A vehicle in an IMU gap is not in the call, so a flight's calls are those it would get flown alone.
     """
-    errors: list[Any] = [None] * len(stages)
+    errors: list[PluginError | None] = [None] * len(stages)
     due = [(j, att) for j, stage in enumerate(stages) if (att := stage.due()) is not None]
     if not due:
         return errors
