@@ -208,3 +208,22 @@ def test_batch_lockstep_and_no_lockstep_write_the_same_files_for_a_vectorized_sw
         for f in ("result.json", "flight.npz"):
             a = (tmp_path / "lockstep" / run / f).read_bytes()
             assert a == (tmp_path / "solo" / run / f).read_bytes(), (run, f)
+
+
+def test_the_example_gives_each_vehicle_the_bits_it_gets_alone_with_its_own_inertia(vec):
+    from examples.lqr_controller import LqrMany
+    from uavctl.control.attitude import AttitudeEstimates
+    from uavctl.messages import AttitudeEstimate
+    from uavctl.plugins import VectorizedController
+
+    rng = np.random.default_rng(5)
+    inertia = np.array([[0.02, 0.02, 0.04], [0.025, 0.018, 0.05], [0.03, 0.03, 0.06]])
+    ctrl = VectorizedController(MANY, LqrMany, 0.002, inertia, np.array([1.5, 1.6, 1.4]), {})
+    atts = [AttitudeEstimate(0.1, np.array([1.0, 0, 0, 0]), rng.normal(0, 0.3, 3), rng.normal(0, 1.0, 3), 0.0, "ahrs")
+            for _ in range(3)]
+    setpoints = rng.normal(0, 0.2, (3, 3))
+    together, _ = ctrl.update(np.arange(3), setpoints, AttitudeEstimates.stack(atts))
+    assert len({tuple(row) for row in together}) == 3
+    for j in range(3):
+        alone, finite = ctrl.update(np.array([j]), setpoints[j : j + 1], AttitudeEstimates.stack([atts[j]]))
+        assert finite[0] and alone[0].tobytes() == together[j].tobytes()
