@@ -10,8 +10,8 @@ mass_kg, params.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from typing import Protocol
+from collections.abc import Mapping, Sequence
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -28,6 +28,8 @@ class AttitudeController(Protocol):
     Constructed with keyword arguments dt_s (s, its period), inertia_kg_m2 ((3,) diagonal), mass_kg and
     params (the scenario's settings for it; {} if none). Observer-based controllers may also have
     `applied(torque_b)`, the optional part of the protocol (uavctl.stages.control.AppliedTorqueObserver).
+    A plug-in may instead serve n vehicles in one call (`vectorized = True`, `update_many` on
+    `AttitudeEstimates`; docs/plugins.md); a flight then flies one row of it (uavctl.plugins.VectorRow).
     """
 
     def update(self, setpoint_rad: np.ndarray, att: AttitudeEstimate) -> np.ndarray:
@@ -37,6 +39,28 @@ class AttitudeController(Protocol):
     def reset(self) -> None:
         """Forget all state."""
         ...
+
+
+class AttitudeEstimates(NamedTuple):
+    """The attitude estimates of n vehicles as (n, ...) arrays (row j: vehicle j of the call), the input of a
+    vectorized controller's `update_many` (docs/plugins.md). The fields of `AttitudeEstimate`, stacked."""
+
+    t_s: np.ndarray  # (n,) s
+    quat_wb: np.ndarray  # (n, 4) w, x, y, z, body -> world
+    euler_rad: np.ndarray  # (n, 3) rad, roll, pitch, yaw
+    omega_b: np.ndarray  # (n, 3) rad/s, bias-corrected body rates
+    accel_up_mps2: np.ndarray  # (n,) m/s^2, world vertical acceleration
+
+    @classmethod
+    def stack(cls, atts: Sequence[AttitudeEstimate]) -> AttitudeEstimates:
+        """The estimates `atts` as rows (fresh arrays: the controller may keep or change them)."""
+        return cls(
+            np.array([a.t_s for a in atts], dtype=float),
+            np.array([a.quat_wb for a in atts], dtype=float),
+            np.array([a.euler_rad for a in atts], dtype=float),
+            np.array([a.omega_b for a in atts], dtype=float),
+            np.array([a.accel_up_mps2 for a in atts], dtype=float),
+        )
 
 
 # Columns of PidAttitude's (3, 3) axis rows: the angle gain, the body-rate limit and the inertia.
