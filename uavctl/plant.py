@@ -427,11 +427,11 @@ class Plant:
         _, qx, qy, _ = self._quat.tolist()
         cos_tilt = 1.0 - 2.0 * (qx * qx + qy * qy)
         vz_before = self._last_vz
-        self._last_vz = float(self._vel[2])
+        self._last_vz = vz = self._vel.item(2)
         if cos_tilt < self._cos_max_tilt:
             return f"tilt {math.degrees(math.acos(max(-1.0, cos_tilt))):.0f} deg past the limit"
         if self.on_ground():
-            impact = -min(vz_before, float(self._vel[2]))
+            impact = -min(vz_before, vz)
             if impact > self.crash_limits.max_impact_speed_mps:
                 return f"hit the ground at {impact:.1f} m/s"
         return None

@@ -326,7 +326,8 @@ class _Imu(_Sensor):
         noise = self._noise
         i = noise.advance()  # first: it may draw a new block
         out = self._out
-        _imu_clean(noise.total, i, self._lsb, out, j, self._truth())
+        view = self._view  # (`_truth` without its call, at 500 Hz)
+        _imu_clean(noise.total, i, self._lsb, out, j, view if view is not None else self._truth())
         self._j = j + 1
         row = out[j]
         return ImuSample(k * self._dt, row[:3], row[3:])

@@ -342,7 +342,7 @@ class AltitudeEkf:
             dt = t_s - self._t
             if abs(dt - self._q_dt) > 1e-9:
                 self._set_dt(dt)
-            q_index = _q_index(t_s - self._last_unbiased <= self._timeout, bad_accel)  # b1 observable?
+            q_index = 2 * (t_s - self._last_unbiased <= self._timeout) + bad_accel  # `_q_index`: b1 observable?
             kf.Q = self._q_views[q_index]
             predict = True
         self._t = t_s

@@ -397,7 +397,8 @@ class AccelFreeze:
 
     def update(self, accel_b: np.ndarray) -> bool:
         """Take one sample; True while the accelerometer is frozen."""
-        a = (accel_b.item(0), accel_b.item(1), accel_b.item(2))
+        x, y, z = accel_b.tolist()
+        a = (x, y, z)
         self._repeats = self._repeats + 1 if a == self._last else 0
         self._last = a
         return self._repeats + 1 >= self._samples

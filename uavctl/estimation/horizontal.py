@@ -116,7 +116,7 @@ class HorizontalEstimator:
         """Predict to t_s with the acceleration (zero if None), then fuse the GNSS position if given."""
         predict = self._t is not None and t_s > self._t
         dt = t_s - self._t if predict else 0.0
-        ax, ay = (0.0, 0.0) if accel_xy_w is None else (float(accel_xy_w[0]), float(accel_xy_w[1]))
+        ax, ay = (0.0, 0.0) if accel_xy_w is None else accel_xy_w
         self._t = t_s
         q = self._q
         # The discrete white-acceleration noise (** is C's pow here, not a product).

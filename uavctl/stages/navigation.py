@@ -68,11 +68,6 @@ class HeightObservations:
             pending.append(h)
             self.range_z = h.z_m
 
-    def take(self) -> list[HeightSample]:
-        """The observations since the last call (a new list starts: an estimator may keep the old one)."""
-        out, self.pending = self.pending, []
-        return out
-
     def log(self, row: list) -> None:
         # meas_baro_z, meas_gnss_z, meas_gnss_fix, meas_range_z, then the receiver's: meas_gnss_xy, gnss_fix_state,
         # gnss_cn0, gnss_agc, gnss_hacc, gnss_vacc
@@ -178,7 +173,9 @@ class Navigation:
         n = self._acc_n
         acc_up = self._acc_up / n if n else None
         acc_xy = (self._acc_x / n, self._acc_y / n) if n else None
-        pending = self.heights.take()
+        # the observations since the last step (a new list starts: an estimator may keep the old one)
+        obs = self.heights
+        pending, obs.pending = obs.pending, []
         for est in self.altitude.values():
             est.step(t, acc_up, pending)
         vx_prev, vy_prev = bus.hor.vel_xy_mps.tolist()
