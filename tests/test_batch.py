@@ -386,14 +386,21 @@ def same_numbers(a: dict, b: dict) -> bool:
 
 
 def _local_vs_dask(tmp_path: Path, duration_s: float | None, recording: bool = False) -> None:
+    """The sweep run by run on a local pool, and on Dask by the default lockstep groups (one slot, --workers 1:
+    12 runs of one key make groups of 2, each a Dask task)."""
+    from uavctl.lockstep.plan import LOCKSTEP_DEFAULT, plan_groups
+
     spec = real_sweep(tmp_path, duration_s, recording=recording)
+    if duration_s is not None:  # the full-length flights are of two durations: two keys, groups of 1
+        assert {len(g) for g in plan_groups(batch.plan_runs([spec]), LOCKSTEP_DEFAULT, workers=1)} == {2}
     local, dask = tmp_path / "local", tmp_path / "dask"
-    assert cli_main(["batch", str(spec), "--workers", "2", "--out", str(local), "--quiet"]) == 0
+    assert cli_main(["batch", str(spec), "--workers", "2", "--out", str(local), "--quiet", "--no-lockstep"]) == 0
     distributed = pytest.importorskip("distributed")
     # started after the local pool has run, so that its threads are not forked into the pool's workers
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
                                   dashboard_address=None) as cluster:
-        cmd = ["batch", str(spec), "--scheduler", cluster.scheduler_address, "--out", str(dask), "--quiet"]
+        cmd = ["batch", str(spec), "--scheduler", cluster.scheduler_address, "--workers", "1", "--out", str(dask),
+               "--quiet"]
         assert cli_main(cmd) == 0
     a, b = metrics_of(local), metrics_of(dask)
     assert len(a) == 2 * 2 * 3
@@ -431,18 +438,22 @@ def _wait_for_results(out: Path, n: int, proc: subprocess.Popen, timeout_s: floa
     raise AssertionError(f"batch did not reach {n} finished runs (rc={proc.poll()})")
 
 
+# how the batch flies: the default lockstep groups (of 3 here: 24 runs of one key on one worker), or run by run
+MODES = pytest.mark.parametrize("mode", [[], ["--no-lockstep"]], ids=["lockstep", "per-flight"])
+
+
 def _start(spec: Path, out: Path, *extra: str) -> subprocess.Popen:
-    """The batch command, one run per task (--no-lockstep): these tests stop it between runs, and the
-    flights of a lockstep group end together (tests/test_lockstep.py covers lockstep batches)."""
-    return subprocess.Popen([*UAVCTL, "batch", str(spec), "--out", str(out), "--quiet", "--no-lockstep", *extra],
+    """The batch command in its own process group."""
+    return subprocess.Popen([*UAVCTL, "batch", str(spec), "--out", str(out), "--quiet", *extra],
                             cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
 
 
-def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
+@MODES
+def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path, mode):
     spec = real_sweep(tmp_path, 3.0, seeds=KILL_SEEDS)
     out = tmp_path / "out"
-    proc = _start(spec, out, "--workers", "1")
+    proc = _start(spec, out, "--workers", "1", *mode)
     try:
         _wait_for_results(out, 3, proc)
     finally:
@@ -450,7 +461,7 @@ def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
         proc.communicate()
     finished = {p.parent: p.stat().st_ino for p in out.rglob("result.json")}
     assert 3 <= len(finished) < 4 * KILL_SEEDS
-    proc = _start(spec, out, "--workers", "2")
+    proc = _start(spec, out, "--workers", "2", *mode)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert f"({len(finished)} from before)" in stdout
@@ -461,10 +472,11 @@ def test_killed_batch_resumes_without_redoing_or_losing_runs(tmp_path):
     assert sum(r["resumed"] for r in rows) == len(finished)
 
 
-def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_path):
+@MODES
+def test_ctrl_c_on_the_command_exits_130_with_the_summary_of_what_finished(tmp_path, mode):
     spec = real_sweep(tmp_path, 3.0, seeds=KILL_SEEDS)
     out = tmp_path / "out"
-    proc = _start(spec, out, "--workers", "1")
+    proc = _start(spec, out, "--workers", "1", *mode)
     try:
         _wait_for_results(out, 2, proc)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole process group

@@ -177,9 +177,9 @@ def test_plugins_take_the_per_flight_path_and_groups_keep_workers_busy(plugin_mo
 def test_batch_lockstep_and_per_flight_write_identical_result_files(plugin_module, tmp_path):
     runs = batch.plan_runs([_write_sweep(tmp_path, plugin_module)])
     outs = {}
-    for name, size in (("lockstep", 4), ("solo", 1)):
+    for name, options in (("lockstep", {}), ("solo", {"lockstep": 1})):  # the default: groups of 2 here
         with ThreadPoolExecutor(1) as ex:
-            res = batch.run_batch(runs, tmp_path / name, ex, max_in_flight=2, lockstep=size,
+            res = batch.run_batch(runs, tmp_path / name, ex, max_in_flight=2, **options,
                                   progress=batch.LineProgress(open("/dev/null", "w")))  # noqa: SIM115
         assert res.failed == 0 and len(res.rows) == len(runs)
         outs[name] = tmp_path / name

@@ -65,11 +65,13 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
         f"and rewrites this block.{on_two}",
     ]
     if wall is not None:
+        group = wall.get("group_size", 16)  # the records made before the key was added were all with 16
+
         def both(name: str) -> str:
             a, b = wall[f"{name}_per_flight_s"], wall[f"{name}_lockstep_s"]
             # one timing each: a few per cent either way is this machine's run-to-run noise, not a result
             how = "faster" if a > 1.05 * b else "slower" if b > 1.05 * a else "the same within the noise"
-            return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups of 16 ({a / b:.2f}×: {how})"
+            return f"{a:.0f} s per flight, {b:.0f} s in lockstep groups of at most {group} ({a / b:.2f}×: {how})"
 
         lines += [
             "",
@@ -77,8 +79,9 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
             f"{wall['load_average'][0]:g} before, {wall['load_average'][1]:g} after): the fault campaign "
             f"(scenarios/campaigns/faults.yaml, every cell, {wall['campaign_seeds']} seed) {both('campaign')}; "
             f"the claims' three figures ({wall['claims_seeds']} paired seeds) {both('claims')}. "
-            "With gains this small (or losses) lockstep is not the default: `uavctl batch --lockstep 16` turns it "
-            "on. `python tools/lockstep_walltime.py --record` measures again.",
+            f"Lockstep groups of at most {group} are the default of `uavctl batch`, `compare`, `claims` and `demo` "
+            "(the result files are the same bytes either way); `--no-lockstep` flies every run on its own. "
+            "`python tools/lockstep_walltime.py --record` measures again.",
         ]
     return "\n".join(lines)
 

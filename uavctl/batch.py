@@ -7,7 +7,11 @@ Every run writes its own directory `<out>/<run id>/` through `runner.run_to_dir`
 
 - Everything is validated before the first run starts (uavctl.sweep): the sweep file, every scenario with every
   override set, every vehicle model.
-- A run that raises or exceeds its timeout becomes a row with its error; the batch goes on.
+- Compatible runs fly in lockstep groups (uavctl.lockstep: one task per group, each flight's result the same
+  bytes as flown alone), at most plan.LOCKSTEP_DEFAULT per group unless told otherwise (`lockstep`; 1: every
+  run on its own); the others, one task per run.
+- A run that raises or exceeds its timeout becomes a row with its error; the batch goes on (a lockstep
+  group's time limit is the sum of its runs').
 - Resume: a run whose `result.json` exists and matches (scenario hash with overrides, controller,
   estimator, seed, recording) is not flown again; anything else is redone. Result files are written
   atomically, so a killed batch loses at most the runs that were in the air.
@@ -42,7 +46,7 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from uavctl.atomic import WriteError, atomic_path, ensure_output_dir, write_json, write_text
-from uavctl.lockstep.plan import plan_groups
+from uavctl.lockstep.plan import LOCKSTEP_DEFAULT, plan_groups
 from uavctl.registry import plugins_from
 from uavctl.runner import ERROR_FILE, run_to_dir
 from uavctl.sweep import RunSpec, SweepError, plan_runs
@@ -461,7 +465,7 @@ def run_batch(
     max_in_flight: int = 4,
     progress: Progress | None = None,
     summary_every_s: float = 1.0,
-    lockstep: int = 1,
+    lockstep: int = LOCKSTEP_DEFAULT,
     lockstep_threads: int = 1,
 ) -> BatchResult:
     """Fly `runs` on `executor` into `out_dir`, skipping those already finished there.
@@ -469,8 +473,9 @@ def run_batch(
     At most `max_in_flight` tasks are submitted at a time (a little more than the executor's workers),
     so that Ctrl-C has little to cancel and the summary follows the runs. `run_fn` has the signature of
     `runner.run_to_dir` and must be picklable (a module-level function) for process and Dask executors.
-    `lockstep` > 1 (with the default `run_fn`): compatible runs fly in lockstep groups of at most that
-    many, one task per group (uavctl.lockstep.plan), each on `lockstep_threads` MuJoCo threads.
+    With the default `run_fn`, compatible runs fly in lockstep groups of at most `lockstep` runs (1: each
+    on its own), one task per group (uavctl.lockstep.plan), each on `lockstep_threads` MuJoCo threads.
+    Another `run_fn` flies every run on its own.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -530,8 +535,8 @@ def _runs_in(in_flight: dict[Future, tuple[list[RunSpec], float]]) -> int:
 
 
 def _run_locked(runs: Sequence[RunSpec], out: Path, executor: Executor, run_fn: RunFn, max_in_flight: int,
-                progress: Progress | None, summary_every_s: float, lockstep: int = 1,
-                lockstep_threads: int = 1) -> BatchResult:
+                progress: Progress | None, summary_every_s: float, lockstep: int,
+                lockstep_threads: int) -> BatchResult:
     """run_batch, once the folder is locked."""
     summary = _Summary(out, [r.run_id for r in runs], summary_every_s)
     summary.keep_earlier(read_summary(out))
@@ -715,18 +720,15 @@ def _stop_local_workers() -> None:
         child.terminate()
 
 
-def main_batch(args: argparse.Namespace) -> int:
-    """The `uavctl batch` command: 0 all runs finished, 1 some failed, 130 interrupted (2: bad input)."""
+def main_batch(args: argparse.Namespace, lockstep: int = LOCKSTEP_DEFAULT) -> int:
+    """The `uavctl batch` command, with lockstep groups of at most `lockstep` runs (1: every run on its own):
+    0 all runs finished, 1 some failed, 130 interrupted (2: bad input)."""
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers}: must be at least 1")
     if args.seeds is not None and args.seeds < 1:
         raise SweepError(f"--seeds {args.seeds}: must be at least 1")
     if args.run_timeout is not None and not args.run_timeout > 0:
         raise SweepError(f"--run-timeout {args.run_timeout}: must be > 0 seconds")
-    lockstep = getattr(args, "lockstep", None)
-    lockstep = 1 if lockstep is None or getattr(args, "no_lockstep", False) else lockstep
-    if lockstep < 1:
-        raise SweepError(f"--lockstep {lockstep}: must be at least 1 (1 or --no-lockstep: every run on its own)")
     threads = getattr(args, "lockstep_threads", 1)
     if threads < 1:
         raise SweepError(f"--lockstep-threads {threads}: must be at least 1")

@@ -34,6 +34,7 @@ from uavctl import docblock
 from uavctl.atomic import write_json, write_text
 from uavctl.compare import fly_all
 from uavctl.flightlog import FlightLog
+from uavctl.lockstep.plan import LOCKSTEP_DEFAULT
 from uavctl.report_table import lookup, number
 from uavctl.scenario import load_scenario
 from uavctl.stats import paired, summarize
@@ -91,12 +92,13 @@ def _outcomes(results: list[dict]) -> dict[str, int]:
     return dict(sorted(out.items()))
 
 
-def fly_fig5(out: Path, seeds: int, workers: int) -> dict[str, Any]:
+def fly_fig5(out: Path, seeds: int, workers: int, lockstep: int = LOCKSTEP_DEFAULT) -> dict[str, Any]:
     path = SCENARIOS / "paper_fig5_jamming_hold.yaml"
     scn = load_scenario(path)
     seed_list = [scn.seed + i for i in range(seeds)]
     c = scn.controller.attitude
-    results = fly_all(scn, path, [c], list(FIG5_ESTIMATORS), seed_list, out, workers, recording=False)
+    results = fly_all(scn, path, [c], list(FIG5_ESTIMATORS), seed_list, out, workers, recording=False,
+                      lockstep=lockstep)
     jam = next(w for w in scn.interference if w.target == "rtk")
     z_sp = scn.setpoints.altitude[-1].z_m
     for r in results:
@@ -113,12 +115,12 @@ def fly_fig5(out: Path, seeds: int, workers: int) -> dict[str, Any]:
     }
 
 
-def fly_fig7(out: Path, seeds: int, workers: int) -> dict[str, Any]:
+def fly_fig7(out: Path, seeds: int, workers: int, lockstep: int = LOCKSTEP_DEFAULT) -> dict[str, Any]:
     path = SCENARIOS / "paper_fig7_ekf_vs_complementary.yaml"
     scn = load_scenario(path)
     seed_list = [scn.seed + i for i in range(seeds)]
     c = scn.controller.attitude
-    results = fly_all(scn, path, [c], ["ekf"], seed_list, out, workers, recording=False)
+    results = fly_all(scn, path, [c], ["ekf"], seed_list, out, workers, recording=False, lockstep=lockstep)
     base = "metrics.estimate.estimators"
     v = {f"{f}_{k}": _values(results, seed_list, c, "ekf", f"{base}.{f}.{k}")
          for f in ("ekf", "complementary") for k in ("rms_error_m", "lag_s")}
@@ -141,12 +143,12 @@ FIG8_METRICS = {  # key -> (label, path in the result, unit)
 }
 
 
-def fly_fig8(out: Path, seeds: int, workers: int) -> dict[str, Any]:
+def fly_fig8(out: Path, seeds: int, workers: int, lockstep: int = LOCKSTEP_DEFAULT) -> dict[str, Any]:
     path = SCENARIOS / "paper_fig8_pitch_step.yaml"
     scn = load_scenario(path)
     seed_list = [scn.seed + i for i in range(seeds)]
     results = fly_all(scn, path, list(FIG8_CONTROLLERS), list(FIG8_ESTIMATORS), seed_list, out, workers,
-                      recording=False)
+                      recording=False, lockstep=lockstep)
     t_kick = min(p.start_s for p in scn.disturbances.pushes)
     for r in results:
         r["kick_peak_deg"] = _pitch_after_kicks(out / f"{r['controller']}-{r['estimator']}-s{r['seed']}", t_kick)
@@ -375,15 +377,16 @@ def write_figures(root: Path) -> None:
     fig_pitch_step(panels, figs / "fig8_pitch.png")
 
 
-def run_claims(out: Path, seeds: int = SEEDS, workers: int = 2) -> dict[str, Any]:
-    """Fly the claims into `out`, write docs/claims.json, docs/claims.md, the figures and the README block."""
+def run_claims(out: Path, seeds: int = SEEDS, workers: int = 2, lockstep: int = LOCKSTEP_DEFAULT) -> dict[str, Any]:
+    """Fly the claims into `out` (compatible runs in lockstep groups of at most `lockstep`, compare.fly_all),
+    write docs/claims.json, docs/claims.md, the figures and the README block."""
     import datetime as dt
 
     t0 = time.monotonic()
     data: dict[str, Any] = {}
     for name, fly in (("fig8", fly_fig8), ("fig5", fly_fig5), ("fig7", fly_fig7)):
         print(f"claims: flying {name} ({seeds} seeds)", file=sys.stderr, flush=True)
-        data[name] = fly(out / name, seeds, workers)
+        data[name] = fly(out / name, seeds, workers, lockstep)
     write_figures(out)
     data["date"] = dt.date.today().isoformat()
     data["wall_s"] = time.monotonic() - t0
@@ -399,10 +402,10 @@ def render(data: dict[str, Any]) -> None:
     docblock.write(README, BLOCK, readme_block(data))
 
 
-def main_claims(args: argparse.Namespace) -> int:
+def main_claims(args: argparse.Namespace, lockstep: int = LOCKSTEP_DEFAULT) -> int:
     if args.seeds < 2:
         raise ValueError("claims: --seeds must be at least 2 for a confidence interval")
-    data = run_claims(Path(args.out), args.seeds, args.workers)
+    data = run_claims(Path(args.out), args.seeds, args.workers, lockstep)
     print(verdict_table(data))
     print(f"wrote {CLAIMS_MD}, {CLAIMS_JSON}, docs/figures and the README's claims block in {data['wall_s']:.0f} s")
     return 0

@@ -28,6 +28,9 @@ PAPER_SCENARIOS = (
 
 
 MAX_SEED = 2**63 - 1  # seeds are stored as int64 in the batch summary
+# uavctl.lockstep.plan.LOCKSTEP_DEFAULT, for the help texts only (that package loads MuJoCo and numba, and
+# `uavctl --help` must answer at once); tests/test_cli.py checks that the two agree.
+LOCKSTEP_HELP_DEFAULT = 16
 
 
 class UsageError(ValueError):
@@ -62,6 +65,29 @@ def _at_least(option: str, value: int | None, low: int, high: int | None = None)
     if value is not None and (value < low or (high is not None and value > high)):
         allowed = f"an integer in [{low}, {high}]" if high is not None else f"an integer >= {low}"
         raise UsageError(f"{option} {value}: allowed values are {allowed}")
+
+
+def _add_lockstep(parser: argparse.ArgumentParser) -> None:
+    """--lockstep N / --no-lockstep: every command that flies many runs groups compatible ones by itself."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--lockstep", type=int, default=None, metavar="N",
+                       help="fly compatible runs in lockstep groups of at most N, each flight the same bytes as "
+                            f"flown alone (default {LOCKSTEP_HELP_DEFAULT}; docs/lockstep.md)")
+    group.add_argument("--no-lockstep", action="store_true", help="fly every run on its own (= --lockstep 1)")
+
+
+def _lockstep(args: argparse.Namespace) -> int:
+    """The lockstep group size the options ask for (1: every run on its own)."""
+    if args.no_lockstep:
+        return 1
+    if args.lockstep is None:
+        from uavctl.lockstep.plan import LOCKSTEP_DEFAULT
+
+        return LOCKSTEP_DEFAULT
+    if args.lockstep < 1:
+        raise UsageError(f"--lockstep {args.lockstep}: allowed values are an integer >= 1 (1, or --no-lockstep: "
+                         "every run on its own)")
+    return args.lockstep
 
 
 def _name(registry: Registry, extra: Sequence[str] = ()):
@@ -123,6 +149,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     _at_least("--workers", args.workers, 1)
     _at_least("--seeds", args.seeds, 1, 10000)
+    lockstep = _lockstep(args)
     from uavctl.plugins import check_parts
 
     scn = load_scenario(args.scenario)
@@ -137,7 +164,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     table = compare(
         scn, Path(args.scenario), args.controllers, args.estimators, args.seeds, out, workers=args.workers,
-        baseline=args.baseline, recording=not args.no_recording,
+        baseline=args.baseline, recording=not args.no_recording, lockstep=lockstep,
     )
     print(table)
     print(f"wrote {out}/compare.csv and compare.json")
@@ -205,7 +232,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_batch(args: argparse.Namespace) -> int:
     from uavctl.batch import main_batch
 
-    return main_batch(args)
+    return main_batch(args, _lockstep(args))
 
 
 def cmd_report(args: argparse.Namespace) -> int:
@@ -239,13 +266,15 @@ def cmd_claims(args: argparse.Namespace) -> int:
 
     _at_least("--seeds", args.seeds, 2, 10000)  # 2 for an interval at all, 20 for the documented claims
     _at_least("--workers", args.workers, 1)
+    lockstep = _lockstep(args)
     ensure_output_dir(args.out, "--out")
-    return main_claims(args)
+    return main_claims(args, lockstep)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
     _at_least("--workers", args.workers, 1)
     _at_least("--seeds", args.seeds, 1, 10000)
+    lockstep = _lockstep(args)
     out_root = ensure_output_dir(args.out, "--out")
     from uavctl.compare import compare
 
@@ -256,7 +285,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
         print(f"\n== {scn.name}: {scn.description.strip().splitlines()[0] if scn.description else ''}")
         print(
             compare(
-                scn, path, ["pid", "adrc"], estimators, args.seeds, out_root / scn.name, workers=args.workers
+                scn, path, ["pid", "adrc"], estimators, args.seeds, out_root / scn.name, workers=args.workers,
+                lockstep=lockstep,
             )
         )
     from uavctl.report import build_report
@@ -294,6 +324,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--baseline", help="controller the others are compared with, paired by seed (default: the first)")
     c.add_argument("--no-recording", action="store_true", help="skip the Rerun recordings")
     c.add_argument("--out")
+    _add_lockstep(c)
     c.set_defaults(func=cmd_compare)
 
     k = sub.add_parser("check", help="validate scenario files")
@@ -316,12 +347,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--scheduler", help="tcp://HOST:PORT of a running Dask scheduler")
     b.add_argument("--out", default="runs/batch")
     b.add_argument("--seeds", type=int, default=None)
-    b.add_argument("--run-timeout", type=float, default=None, help="seconds per run before it is abandoned")
+    b.add_argument("--run-timeout", type=float, default=None,
+                   help="seconds per run before it is abandoned (a lockstep group: the sum of its runs')")
     b.add_argument("--no-recording", action="store_true")
     b.add_argument("--quiet", action="store_true")
-    b.add_argument("--lockstep", type=int, default=None, metavar="N",
-                   help="fly compatible runs in lockstep groups of at most N, e.g. 16 (docs/lockstep.md; default: off)")
-    b.add_argument("--no-lockstep", action="store_true", help="fly every run on its own (the default)")
+    _add_lockstep(b)
     b.add_argument("--lockstep-threads", type=int, default=1, metavar="T",
                    help="MuJoCo threads per lockstep group (default 1: the workers share the cores)")
     b.set_defaults(func=cmd_batch)
@@ -344,12 +374,14 @@ def build_parser() -> argparse.ArgumentParser:
     cl.add_argument("--seeds", type=int, default=20)
     cl.add_argument("--workers", type=int, default=2)
     cl.add_argument("--out", default="runs/claims")
+    _add_lockstep(cl)
     cl.set_defaults(func=cmd_claims)
 
     d = sub.add_parser("demo", help="fly the paper's scenarios with PID and ADRC and print the comparison")
     d.add_argument("--out", default="runs/demo")
     d.add_argument("--seeds", type=int, default=2)
     d.add_argument("--workers", type=int, default=2)
+    _add_lockstep(d)
     d.set_defaults(func=cmd_demo)
     return p
 

@@ -17,7 +17,7 @@ from typing import Any
 
 from uavctl.atomic import atomic_path, write_json
 from uavctl.batch import RunSpec, execute_group, execute_run
-from uavctl.lockstep.plan import plan_groups
+from uavctl.lockstep.plan import LOCKSTEP_DEFAULT, plan_groups
 from uavctl.report_table import KEY_METRICS, lookup, number
 from uavctl.runner import run_to_dir
 from uavctl.scenario import Scenario
@@ -38,11 +38,12 @@ def _task(group: list[RunSpec], out: str) -> list[dict[str, Any]]:
 
 
 def fly_all(scn: Scenario, scenario_file: Path, controllers: list[str], estimators: list[str], seeds: list[int],
-            out: Path, workers: int = 1, recording: bool = True, lockstep: int = 1) -> list[dict[str, Any]]:
+            out: Path, workers: int = 1, recording: bool = True,
+            lockstep: int = LOCKSTEP_DEFAULT) -> list[dict[str, Any]]:
     """Fly every (controller, estimator, seed) into out/<controller>-<estimator>-s<seed>; their results.
 
-    `lockstep` > 1: built-in runs fly in lockstep groups of at most that many (uavctl.lockstep.plan), the
-    same results as one by one; 1 (the default: docs/lockstep.md says why): each run on its own.
+    Compatible runs fly in lockstep groups of at most `lockstep` (uavctl.lockstep.plan, as `uavctl batch`
+    does), the same result files as one by one; 1: each run on its own.
     """
     jobs = [
         RunSpec(f"{c}-{e}-s{s}", str(scenario_file), scn, c, e, s, recording=recording)
@@ -129,15 +130,17 @@ def compare(
     workers: int = 1,
     baseline: str | None = None,
     recording: bool = True,
+    lockstep: int = LOCKSTEP_DEFAULT,
 ) -> str:
     """Fly every (controller, estimator, seed), write compare.csv/json in `out`, return the text table.
 
-    Seeds are the scenario's seed and the next `seeds − 1`; baseline defaults to the first controller.
+    Seeds are the scenario's seed and the next `seeds − 1`; baseline defaults to the first controller;
+    `lockstep` as in fly_all.
     """
     estimators = estimators or [scn.estimator.kind]
     seed_list = [scn.seed + i for i in range(seeds)]
     baseline = baseline or controllers[0]
-    results = fly_all(scn, scenario_file, controllers, estimators, seed_list, out, workers, recording)
+    results = fly_all(scn, scenario_file, controllers, estimators, seed_list, out, workers, recording, lockstep)
     rows = table_rows(results, seed_list, baseline)
     not_ok = {f"{r['controller']}-{r['estimator']}-s{r['seed']}": r["outcome"] for r in results if r["outcome"] != "ok"}
     payload = {"scenario": scn.name, "seeds": seed_list, "baseline": baseline, "not_ok": not_ok, "runs": results}

@@ -4,9 +4,9 @@ A run can join a group when its altitude estimator is a built-in and its attitud
 vectorized plug-in (docs/plugins.md; one group per plug-in and params, so that the group makes one call for
 all of its vehicles); other plug-ins take the per-flight path. Runs group by model file, rates, hold and
 duration (the engine splits a group further by the exact schedule, which sensor latencies and delay events
-also set). Groups are at
-most `size` runs, and small enough that every worker gets TASKS_PER_WORKER of them: the flights of a group
-end together, so smaller groups keep the summary, the progress and Ctrl-C following the runs.
+also set). Groups are at most `size` runs (LOCKSTEP_DEFAULT unless the command is told otherwise), and
+small enough that every worker gets about TASKS_PER_WORKER of them: the flights of a group end together, so smaller
+groups keep the summary, the progress and Ctrl-C following the runs.
 """
 
 from __future__ import annotations
@@ -31,6 +31,9 @@ class Run(Protocol):
 
 R = TypeVar("R", bound=Run)
 TASKS_PER_WORKER = 8
+# The group size of every command that flies many runs (batch, compare, claims, demo) unless told otherwise
+# (--lockstep N; --no-lockstep = 1). 16, not more: the bench's per-vehicle speed falls beyond it (docs/lockstep.md).
+LOCKSTEP_DEFAULT = 16
 
 
 def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None:
@@ -54,8 +57,9 @@ def lockstep_key(scn: Scenario, controller: str, estimator: str) -> tuple | None
 def plan_groups(runs: Sequence[R], size: int, workers: int = 1) -> list[list[R]]:
     """`runs` as lockstep groups (in plan order) and single runs: a group of one is a per-flight run.
 
-    Each key's runs are cut into groups of at most `size`, and into at least TASKS_PER_WORKER·`workers`
-    groups when there are that many runs, so that a small sweep still keeps every worker busy.
+    A key's m runs are cut into groups of n = ⌈m / (TASKS_PER_WORKER·`workers`)⌉, at most `size`: one run per
+    task while m <= TASKS_PER_WORKER·`workers`, and beyond that more than TASKS_PER_WORKER / 2 and at most
+    TASKS_PER_WORKER tasks per worker (more where `size` caps n), so that a small sweep keeps every worker busy.
     """
     if size < 1:
         raise ValueError(f"lockstep group size {size}: must be at least 1")
