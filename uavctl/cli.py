@@ -29,7 +29,7 @@ PAPER_SCENARIOS = (
 
 MAX_SEED = 2**63 - 1  # seeds are stored as int64 in the batch summary
 # uavctl.lockstep.plan.LOCKSTEP_DEFAULT, for the help texts only (that package loads MuJoCo and numba, and
-# `uavctl --help` must answer at once); tests/test_cli.py checks that the two agree.
+# `uavctl --help` must answer at once); tests/test_batch_lockstep.py checks that the two agree.
 LOCKSTEP_HELP_DEFAULT = 16
 
 
