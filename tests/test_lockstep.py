@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import statistics
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -249,7 +250,19 @@ def test_the_readme_lockstep_block_is_the_recorded_measurement():
     spec.loader.exec_module(lockstep_doc)
     doc, wall = lockstep_doc.records()
     assert sorted((r["n"], r["threads"]) for r in doc["rows"]) == [(n, t) for n in (1, 16, 64, 256) for t in (1, 2)]
-    assert all(r["ratio"] == pytest.approx(r["rtf_per_vehicle"] / r["raw_rtf"]) for r in doc["rows"])
+    for r in doc["rows"]:  # each round's ratio is its own group's speed over its own raw runs; a row, their median
+        rounds = r["rounds"]
+        assert all(x["ratio"] == pytest.approx(x["rtf_per_vehicle"] / x["raw_rtf"]) for x in rounds)
+        assert r["ratio"] == statistics.median(x["ratio"] for x in rounds)
+        assert r["ratios"] == [x["ratio"] for x in rounds]
+        assert r["rtf_per_vehicle"] == statistics.median(x["rtf_per_vehicle"] for x in rounds)
+    one, two = lockstep_doc._row(doc, 64, 1)["rounds"], lockstep_doc._row(doc, 64, 2)["rounds"]
+    assert len(one) == doc["repeats"]  # the 2-thread gain: paired within each round
+    gains = [b["rtf_per_vehicle"] / a["rtf_per_vehicle"] for a, b in zip(one, two, strict=True)]
+    assert doc["thread_gains_64"] == pytest.approx(gains)
+    timings = {k: v for k, v in wall.items() if k.endswith("_all_s")}  # the wall times: medians of their rounds
+    assert len(timings) == 4 and all(len(v) == wall["repeats"] for v in timings.values())
+    assert all(wall[k.removesuffix("_all_s") + "_s"] == statistics.median(v) for k, v in timings.items())
     assert docblock.read(lockstep_doc.README.read_text(), lockstep_doc.BLOCK) == lockstep_doc.render(doc, wall)
 
 

@@ -153,31 +153,47 @@ def lockstep_processes(controller: str, n: int = 64, workers: int = 2) -> dict[s
             "raw_rtf": raw_mean, "ratio": rtf / raw_mean, "gain": rtf / one}
 
 
-def lockstep_sweep(controller: str) -> dict:
-    """Every (N, threads) of the sweep, each next to a raw mj_step run; the solo full stack for reference."""
+def lockstep_sweep(controller: str, repeats: int = 3) -> dict:
+    """Every (N, threads) of the sweep, each next to a raw mj_step run, in `repeats` rounds (each round flies
+    every configuration once, so that a slow spell of the machine falls on all of them); the medians, the
+    range of the ratios, the 2-thread gain at N = 64 paired within each round; the solo full stack for
+    reference."""
     scn = load_scenario(LOCKSTEP_SCENARIO, {"duration_s": LOCKSTEP_DURATION_S})
     for n in (1, 2):  # untimed: loads the kernels (a batch of one has other array layouts: its own compile)
         lockstep_group(LOCKSTEP_SCENARIO, controller, n, 1)
-    rows = []
-    for n in LOCKSTEP_SIZES:
-        for nthread in LOCKSTEP_THREADS:
+    configs = [(n, nthread) for n in LOCKSTEP_SIZES for nthread in LOCKSTEP_THREADS]
+    runs: dict[tuple[int, int], list[dict[str, float]]] = {c: [] for c in configs}
+    for r in range(repeats):
+        for n, nthread in configs:
             raw = raw_rtf(scn.vehicle.model, 5.0)
             row = lockstep_group(LOCKSTEP_SCENARIO, controller, n, nthread)
             raw_after = raw_rtf(scn.vehicle.model, 5.0)
             row["raw_rtf"] = (raw + raw_after) / 2
             row["ratio"] = row["rtf_per_vehicle"] / row["raw_rtf"]
-            rows.append(row)
-            print(f"N={n:4d} threads={nthread}: per vehicle {row['rtf_per_vehicle']:6.1f}x real time, "
-                  f"raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
+            runs[(n, nthread)].append(row)
+            print(f"round {r + 1}/{repeats} N={n:4d} threads={nthread}: per vehicle {row['rtf_per_vehicle']:6.1f}x "
+                  f"real time, raw mj_step {row['raw_rtf']:6.0f}x, ratio {row['ratio']:.3f}; physics "
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
-    p = lockstep_processes(controller)
-    print(f"N={p['n']:4d} as {p['workers']} groups: one after the other {p['one_process_rtf']:6.1f}x, at once in "
-          f"{p['workers']} processes {p['rtf_per_vehicle']:6.1f}x real time per vehicle ({p['gain']:.2f}x)", flush=True)
+    med = statistics.median
+    rows = [{"n": n, "threads": nthread, "ratios": [x["ratio"] for x in runs[(n, nthread)]],
+             "rounds": [{k: x[k] for k in ("rtf_per_vehicle", "raw_rtf", "ratio")} for x in runs[(n, nthread)]],
+             **{k: med(x[k] for x in runs[(n, nthread)])
+                for k in ("rtf_per_vehicle", "wall_s", "physics_share", "kernel_share", "raw_rtf", "ratio")}}
+            for n, nthread in configs]
+    gains = [b["rtf_per_vehicle"] / a["rtf_per_vehicle"] for a, b in zip(runs[(64, 1)], runs[(64, 2)], strict=True)]
+    procs = [lockstep_processes(controller) for _ in range(repeats)]
+    for p in procs:
+        print(f"N={p['n']:4d} as {p['workers']} groups: one after the other {p['one_process_rtf']:6.1f}x, at once "
+              f"in {p['workers']} processes {p['rtf_per_vehicle']:6.1f}x real time per vehicle ({p['gain']:.2f}x)",
+              flush=True)
+    p = {**{k: med(x[k] for x in procs) for k in ("one_process_rtf", "rtf_per_vehicle", "gain", "ratio")},
+         "n": procs[0]["n"], "workers": procs[0]["workers"], "gains": [x["gain"] for x in procs]}
     stack_rtf(scn, controller)  # untimed: the solo path's first flight in a process loads its kernels
     solo = statistics.median(stack_rtf(scn, controller) / raw_rtf(scn.vehicle.model, 5.0) for _ in range(3))
     return {"scenario": scn.name, "duration_s": LOCKSTEP_DURATION_S, "controller": controller,
-            "physics_hz": scn.rates_hz.physics, "rows": rows, "processes": p, "solo_ratio": solo,
+            "physics_hz": scn.rates_hz.physics, "repeats": repeats, "rows": rows, "thread_gains_64": gains,
+            "processes": p, "solo_ratio": solo,
             "cpu": cpu_model(), "cpus": len(os.sched_getaffinity(0)), "date": datetime.date.today().isoformat()}
 
 
@@ -188,10 +204,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=9)  # as the README block (docs/performance.json)
     ap.add_argument("--record", action="store_true", help="write docs/performance.json and the README block")
     ap.add_argument("--lockstep", action="store_true", help="measure lockstep groups (N = 1, 16, 64, 256)")
+    ap.add_argument("--lockstep-repeats", type=int, default=3, help="rounds of the lockstep sweep (medians)")
     args = ap.parse_args()
     if args.lockstep:
         load_before = os.getloadavg()[0]
-        doc = lockstep_sweep(args.controller)
+        doc = lockstep_sweep(args.controller, args.lockstep_repeats)
         doc["load_average"] = [round(load_before, 1), round(os.getloadavg()[0], 1)]
         print(lockstep_doc.render(doc))
         if args.record:

@@ -3,8 +3,8 @@
 The subset: the fault campaign (scenarios/campaigns/faults.yaml: every case, phase, controller and estimator)
 with one seed instead of ten, and the claims' three figures (uavctl.claims fly_fig8/fig5/fig7) with 4 paired
 seeds instead of 20, into a temporary folder; each flown with --no-lockstep and then with the default lockstep
-groups (at most plan.LOCKSTEP_DEFAULT) on 2 workers. The machine is shared: the two modes run back to back,
-and the load average is recorded.
+groups (at most plan.LOCKSTEP_DEFAULT) on 2 workers, in `--repeats` rounds whose order of the two modes
+alternates (the medians are recorded, with every timing). The machine is shared: the load average is recorded.
 
     python tools/lockstep_walltime.py [--record]    # --record: docs/lockstep_walltime.json and the README block
 """
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import datetime
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -22,9 +23,10 @@ from pathlib import Path
 
 import lockstep_doc  # tools/lockstep_doc.py
 
-from uavctl import claims
+from uavctl import claims, compare
 from uavctl.atomic import write_json
-from uavctl.lockstep.plan import LOCKSTEP_DEFAULT
+from uavctl.lockstep.plan import LOCKSTEP_DEFAULT, plan_groups
+from uavctl.sweep import expand_sweep
 
 ROOT = Path(__file__).resolve().parent.parent
 CAMPAIGN = ROOT / "scenarios" / "campaigns" / "faults.yaml"
@@ -50,21 +52,53 @@ def claims_s(out: Path, lockstep: bool) -> float:
     return time.perf_counter() - t0
 
 
+def campaign_tasks() -> list[int]:
+    """[runs, tasks] of the campaign subset as `uavctl batch` plans it with the default lockstep groups."""
+    groups = plan_groups(expand_sweep(CAMPAIGN, seeds=CAMPAIGN_SEEDS, recording=False), LOCKSTEP_DEFAULT, WORKERS)
+    return [sum(map(len, groups)), len(groups)]
+
+
+def claims_tasks(out: Path) -> list[int]:
+    """Fly the claims' subset once with the default groups (untimed); [runs, tasks] as compare.fly_all planned
+    them."""
+    sizes: list[int] = []
+    plan = compare.plan_groups
+
+    def counted(runs, size, workers=1):
+        groups = plan(runs, size, workers)
+        sizes.extend(len(g) for g in groups)
+        return groups
+
+    compare.plan_groups = counted
+    try:
+        claims_s(out, True)
+    finally:
+        compare.plan_groups = plan
+    return [sum(sizes), len(sizes)]
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--record", action="store_true")
+    ap.add_argument("--repeats", type=int, default=3, help="rounds, the two modes' order alternating (medians)")
     args = ap.parse_args()
     load = os.getloadavg()[0]
     doc: dict = {"campaign_seeds": CAMPAIGN_SEEDS, "claims_seeds": CLAIMS_SEEDS, "workers": WORKERS,
-                 "group_size": LOCKSTEP_DEFAULT}
+                 "group_size": LOCKSTEP_DEFAULT, "repeats": args.repeats}
+    times: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        claims_s(t / "warm", True)  # loads the kernels (compiles them once after a source change)
-        for name, fn in (("claims", claims_s), ("campaign", campaign_s)):
-            for mode in (False, True):
-                key = f"{name}_{'lockstep' if mode else 'per_flight'}_s"
-                doc[key] = fn(t / key, mode)
-                print(f"{key}: {doc[key]:.1f} s", flush=True)
+        # untimed: loads the kernels (compiles them once after a source change), and counts the claims' tasks
+        doc["claims_tasks"] = claims_tasks(t / "warm")
+        doc["campaign_tasks"] = campaign_tasks()
+        for r in range(args.repeats):
+            for name, fn in (("claims", claims_s), ("campaign", campaign_s)):
+                for mode in ((False, True) if r % 2 == 0 else (True, False)):  # who goes first alternates
+                    key = f"{name}_{'lockstep' if mode else 'per_flight'}_s"
+                    times.setdefault(key, []).append(fn(t / f"{key}{r}", mode))
+                    print(f"round {r + 1}/{args.repeats} {key}: {times[key][-1]:.1f} s", flush=True)
+    for key, values in times.items():
+        doc[key], doc[key.removesuffix("_s") + "_all_s"] = statistics.median(values), values
     doc["load_average"] = [round(load, 1), round(os.getloadavg()[0], 1)]
     doc["date"] = datetime.date.today().isoformat()
     if args.record:
