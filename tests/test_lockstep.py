@@ -254,7 +254,6 @@ def test_the_readme_lockstep_block_is_the_recorded_measurement():
         rounds = r["rounds"]
         assert all(x["ratio"] == pytest.approx(x["rtf_per_vehicle"] / x["raw_rtf"]) for x in rounds)
         assert r["ratio"] == statistics.median(x["ratio"] for x in rounds)
-        assert r["ratios"] == [x["ratio"] for x in rounds]
         assert r["rtf_per_vehicle"] == statistics.median(x["rtf_per_vehicle"] for x in rounds)
     one, two = lockstep_doc._row(doc, 64, 1)["rounds"], lockstep_doc._row(doc, 64, 2)["rounds"]
     assert len(one) == doc["repeats"]  # the 2-thread gain: paired within each round

@@ -176,7 +176,7 @@ def lockstep_sweep(controller: str, repeats: int = 3) -> dict:
                   f"{row['physics_share']:.0%}, fast kernel {row['kernel_share']:.0%}, Python stages and loop "
                   f"{1 - row['physics_share'] - row['kernel_share']:.0%} of the wall time", flush=True)
     med = statistics.median
-    rows = [{"n": n, "threads": nthread, "ratios": [x["ratio"] for x in runs[(n, nthread)]],
+    rows = [{"n": n, "threads": nthread,
              "rounds": [{k: x[k] for k in ("rtf_per_vehicle", "raw_rtf", "ratio")} for x in runs[(n, nthread)]],
              **{k: med(x[k] for x in runs[(n, nthread)])
                 for k in ("rtf_per_vehicle", "wall_s", "physics_share", "kernel_share", "raw_rtf", "ratio")}}

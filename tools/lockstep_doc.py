@@ -29,8 +29,8 @@ def _row(doc: dict[str, Any], n: int, threads: int) -> dict[str, Any]:
 
 
 def _rounds(doc: dict[str, Any]) -> str:
-    """How many runs each number is the median of (older records: one run each)."""
-    n = doc.get("repeats", 1)
+    """How many runs each number is the median of."""
+    n = doc["repeats"]
     if n == 1:
         return "One run each: noisy (the machine's speed swings by 2× within an hour)."
     return (f"Each row: the medians of {n} rounds, each of which flew every row once (so that a slow spell "
@@ -42,9 +42,9 @@ def _timings(repeats: int) -> str:
     return "one timing each" if repeats == 1 else f"medians of {repeats} rounds, the modes' order alternating"
 
 
-def _spread(values: list[float] | None) -> str:
+def _spread(values: list[float]) -> str:
     """', range a-b over the rounds' for a median of several rounds, else nothing."""
-    return "" if not values or len(values) < 2 else f", range {min(values):.2f}-{max(values):.2f} over the rounds"
+    return "" if len(values) < 2 else f", range {min(values):.2f}-{max(values):.2f} over the rounds"
 
 
 def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
@@ -62,21 +62,20 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
     ]
     for r in doc["rows"]:
         py = 1.0 - r["physics_share"] - r["kernel_share"]
-        ratios = r.get("ratios", [r["ratio"]])
+        ratios = [x["ratio"] for x in r["rounds"]]
         lines.append(f"| {r['n']} | {r['threads']} | {r['rtf_per_vehicle']:.1f} | {r['ratio']:.3f} | "
                      f"{min(ratios):.3f}-{max(ratios):.3f} | {r['physics_share']:.0%} | {r['kernel_share']:.0%} | "
                      f"{py:.0%} |")
-    one, two = _row(doc, 64, 1), _row(doc, 64, 2)
-    gains = doc.get("thread_gains_64", [two["rtf_per_vehicle"] / one["rtf_per_vehicle"]])
-    gain = statistics.median(gains)
+    one = _row(doc, 64, 1)
+    gain = statistics.median(doc["thread_gains_64"])
     ok1 = "reached" if one["ratio"] >= TARGET_RATIO else "not reached"
     ok2 = "reached" if gain >= TARGET_THREADS else "not reached"
-    procs = doc.get("processes")
-    on_two = "" if procs is None else (
+    procs = doc["processes"]
+    on_two = (
         f" {procs['workers']} groups of {procs['n'] // procs['workers']} flights ran at "
         f"{procs['one_process_rtf']:.1f}× real time per vehicle one after the other in one process, and at "
         f"{procs['rtf_per_vehicle']:.1f}× at once in {procs['workers']} worker processes (as `uavctl batch "
-        f"--workers {procs['workers']}` does): {procs['gain']:.2f}×{_spread(procs.get('gains'))}. "
+        f"--workers {procs['workers']}` does): {procs['gain']:.2f}×{_spread(procs['gains'])}. "
         "A second core pays through processes, not "
         "through MuJoCo's threads, while the stages run in Python under its global lock.")
     lines += [
@@ -84,14 +83,14 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
         f"A solo flight (`uavctl run`) of the same scenario ran at {doc['solo_ratio']:.3f} of raw `mj_step` "
         "(median of 3, each next to its own raw run, after an untimed first flight). "
         f"Target at N = 64 on one core: {TARGET_RATIO} of raw `mj_step`, {ok1} ({one['ratio']:.3f}); 2 threads "
-        f"over 1 at N = 64: {TARGET_THREADS}×, {ok2} ({gain:.2f}×{_spread(doc.get('thread_gains_64'))}). "
+        f"over 1 at N = 64: {TARGET_THREADS}×, {ok2} ({gain:.2f}×{_spread(doc['thread_gains_64'])}). "
         "The Python column is where the time goes: "
         "the 100 Hz stages (EKF with FDI, the other estimators, guidance, height control, logging) still run "
         "per vehicle in Python (docs/lockstep.md). `python tools/bench.py --lockstep --record` measures again "
         f"and rewrites this block.{on_two}",
     ]
     if wall is not None:
-        group = wall.get("group_size", 16)  # the records made before the key was added were all with 16
+        group = wall["group_size"]
 
         def both(name: str) -> str:
             a, b = wall[f"{name}_per_flight_s"], wall[f"{name}_lockstep_s"]
@@ -99,18 +98,18 @@ def render(doc: dict[str, Any], wall: dict[str, Any] | None = None) -> str:
             how = "faster" if a > 1.05 * b else "slower" if b > 1.05 * a else "the same within the noise"
             spans = "".join(
                 f", {label} {min(v):.1f}-{max(v):.1f} s" for label, v in
-                (("per flight", wall.get(f"{name}_per_flight_all_s")), ("lockstep", wall.get(f"{name}_lockstep_all_s")))
-                if v and len(v) > 1
+                (("per flight", wall[f"{name}_per_flight_all_s"]), ("lockstep", wall[f"{name}_lockstep_all_s"]))
+                if len(v) > 1
             )
-            tasks = wall.get(f"{name}_tasks")  # [runs, tasks] the default groups made of them
-            planned = "" if tasks is None else f": {tasks[0]} runs in {tasks[1]} tasks"
+            runs, tasks = wall[f"{name}_tasks"]  # the runs, and the tasks the default groups made of them
+            planned = f": {runs} runs in {tasks} tasks"
             return (f"{a:.0f} s per flight, {b:.0f} s in lockstep groups of at most {group}{planned} ({a / b:.2f}×: "
                     f"{how}{spans})")
 
         lines += [
             "",
             f"Wall time on {wall['workers']} workers, on a fixed subset ({wall['date']}, "
-            f"{_timings(wall.get('repeats', 1))}, load average "
+            f"{_timings(wall['repeats'])}, load average "
             f"{wall['load_average'][0]:g} before, {wall['load_average'][1]:g} after): the fault campaign "
             f"(scenarios/campaigns/faults.yaml, every cell, {wall['campaign_seeds']} seed) {both('campaign')}; "
             f"the claims' three figures ({wall['claims_seeds']} paired seeds) {both('claims')}. "
