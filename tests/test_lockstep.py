@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import statistics
-import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -128,8 +127,9 @@ def test_a_failing_flight_stops_alone():
 
 
 @pytest.fixture
-def plugin_module(tmp_path, monkeypatch):
-    (tmp_path / "lockplugins.py").write_text(
+def plugin_module(plugin_source):
+    module = plugin_source(
+        "lockplugins",
         "import numpy as np\n"
         "class FailsLater:\n"
         "    def __init__(self, *, dt_s, inertia_kg_m2, mass_kg, params, **kwargs):\n"
@@ -140,9 +140,7 @@ def plugin_module(tmp_path, monkeypatch):
         "        return np.zeros(3)\n"
         "    def reset(self):\n"
         "        pass\n")
-    monkeypatch.syspath_prepend(str(tmp_path))
-    yield "lockplugins:FailsLater"
-    sys.modules.pop("lockplugins", None)
+    return f"{module}:FailsLater"
 
 
 def test_a_failing_plugin_is_the_flights_outcome_as_flown_alone(plugin_module):

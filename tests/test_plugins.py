@@ -54,12 +54,9 @@ class NoReset:
 
 
 @pytest.fixture
-def plugin_module(tmp_path, monkeypatch):
-    (tmp_path / "labplugins.py").write_text(PLUGINS)
-    monkeypatch.syspath_prepend(str(tmp_path))
+def plugin_module(plugin_source, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT))  # the examples
-    yield "labplugins"
-    sys.modules.pop("labplugins", None)
+    return plugin_source("labplugins", PLUGINS)
 
 
 def _scenario(tmp_path: Path, **changes) -> Path:

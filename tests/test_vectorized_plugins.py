@@ -84,12 +84,9 @@ class NoMany:
 
 
 @pytest.fixture
-def vec(tmp_path, monkeypatch):
-    (tmp_path / "vecplugins.py").write_text(PLUGINS)
-    monkeypatch.syspath_prepend(str(tmp_path))
+def vec(plugin_source, monkeypatch):
     monkeypatch.syspath_prepend(str(ROOT))  # the examples
-    yield "vecplugins"
-    sys.modules.pop("vecplugins", None)
+    return plugin_source("vecplugins", PLUGINS)
 
 
 def _same(a: FlightLog, b: FlightLog) -> None:
